@@ -1,0 +1,49 @@
+# Thin targets over a local venv (DESIGN.md). `make book` builds the book; `make test` runs
+# every test. Both install what they need on a fresh machine.
+PYTHON ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+BOOK_FLAGS := -W -n --keep-going
+
+.PHONY: book serve test exercises bench lint clean chromium
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -e '.[dev]'
+	touch $(STAMP)
+
+book/_vendor/.done: tools/vendor_assets.py | $(STAMP)
+	$(BIN)/python tools/vendor_assets.py
+	touch $@
+
+book: $(STAMP) book/_vendor/.done
+	RLCOURSE_STATIC_WIDGETS=1 MPLBACKEND=Agg PATH="$(CURDIR)/$(BIN):$$PATH" \
+		$(BIN)/jupyter-book build book $(BOOK_FLAGS)
+
+serve: book
+	@echo "serving http://127.0.0.1:8000/ (Ctrl-C stops)"
+	$(BIN)/python -m http.server 8000 --bind 127.0.0.1 --directory book/_build/html
+
+# Debian's chromium for the browser test; installed through apt where it is missing.
+chromium:
+	@command -v chromium >/dev/null 2>&1 || { \
+		if [ "$$(id -u)" = 0 ]; then SUDO=; else SUDO=sudo; fi; \
+		$$SUDO apt-get update -qq && $$SUDO apt-get install -y -qq chromium >/dev/null; }
+
+test: $(STAMP) book/_vendor/.done chromium
+	PATH="$(CURDIR)/$(BIN):$$PATH" $(BIN)/python -m pytest -n 2 --dist loadgroup
+
+exercises: $(STAMP)
+	$(BIN)/rlcourse release
+
+bench: $(STAMP)
+	MPLBACKEND=Agg $(BIN)/python benchmarks/run.py
+
+lint: $(STAMP)
+	$(BIN)/ruff check rlcourse tests benchmarks tools
+	$(BIN)/ruff format --check rlcourse tests benchmarks tools
+
+clean:
+	rm -rf book/_build book/_vendor grading

@@ -1,0 +1,65 @@
+# Jupyter Book 1 configuration (DESIGN.md, "The book"). Build with `make book`.
+title: "rlcourse: reinforcement learning, interactively"
+author: "the rlcourse contributors"
+copyright: "2026. Text CC BY 4.0, code MIT"
+logo: ""
+only_build_toc_files: true
+exclude_patterns: [_build, "**/.ipynb_checkpoints", README.md]
+
+execute:
+  execute_notebooks: cache
+  timeout: 180
+  allow_errors: false
+  # The exercise pages show the release notebook as students get it, unexecuted.
+  exclude_patterns: ["ex[0-9][0-9]-*"]
+
+parse:
+  myst_enable_extensions:
+    - amsmath
+    - dollarmath
+    - colon_fence
+    - deflist
+    - substitution
+
+bibtex_bibfiles:
+  - references.bib
+
+html:
+  use_repository_button: false
+  use_issues_button: false
+  use_edit_page_button: false
+  use_download_button: true
+  use_multitoc_numbering: true
+  home_page_in_navbar: true
+  baseurl: ""
+
+launch_buttons:
+  notebook_interface: jupyterlab
+  binderhub_url: ""
+  colab_url: ""
+  thebe: false
+
+latex:
+  latex_documents:
+    targetname: rlcourse.tex
+
+sphinx:
+  config:
+    bibtex_reference_style: author_year
+    # Everything a page loads comes from the site itself, so it reads offline. The files are
+    # copied from their npm packages by `make book` (tools/vendor_assets.py) into book/_vendor,
+    # which is ignored by git; the folder is not named _static because Jupyter Book adds every
+    # .js under _static to every page.
+    html_static_path: ["_vendor"]
+    mathjax_path: "mathjax/tex-mml-chtml.js"
+    nb_ipywidgets_js:
+      "require.min.js": {}
+      "html-manager/embed-amd.js":
+        "data-jupyter-widgets-cdn": ""
+    html_theme_options:
+      search_bar_text: "Search the course..."
+      use_download_button: true
+    suppress_warnings: ["mystnb.unknown_mime_type"]
+    nb_execution_show_tb: true
+    nb_merge_streams: true
+    nb_render_markdown_format: myst

@@ -1,0 +1,2 @@
+"""Figure functions behind the chapters' sliders, one module per chapter topic (timed in
+``benchmarks/``)."""

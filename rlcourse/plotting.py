@@ -1,0 +1,371 @@
+"""Figures for grid worlds and learning curves, drawn with matplotlib's object API.
+
+Every function takes an optional ``ax`` and returns the axes it drew on; with ``ax=None`` it
+makes a new figure with ``plt.subplots`` (so that a notebook shows it) and otherwise uses only
+the object API, so the functions work under any backend, Agg included.
+
+References
+----------
+Sutton & Barto (2018), *Reinforcement Learning: An Introduction*, 2nd ed., Figures 3.2, 3.5
+and 4.1 (the grid-world pictures imitated here).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.patches import FancyArrowPatch, Rectangle
+from numpy.typing import ArrayLike
+
+__all__ = [
+    "plot_bars",
+    "plot_gridworld",
+    "plot_learning_curves",
+    "plot_policy",
+    "plot_values",
+]
+
+# (dx, dy) in plot coordinates of actions 0 up, 1 right, 2 down, 3 left (rows grow downwards).
+_ARROW_XY = np.array([(0.0, -1.0), (1.0, 0.0), (0.0, 1.0), (-1.0, 0.0)])
+_LETTERS = "ABCDEFGHIJKLMNOPQRSTUVWXYZ"
+
+
+def _new_axes(ax: Axes | None, figsize: tuple[float, float] = (4.0, 4.0)) -> Axes:
+    if ax is not None:
+        return ax
+    # pyplot only to create the figure: a notebook's inline backend then shows it by itself.
+    _, new_ax = plt.subplots(figsize=figsize, layout="constrained")
+    return new_ax
+
+
+def _grid_layout(env_or_shape: Any) -> tuple[tuple[int, int], dict, tuple[int, ...]]:
+    """Shape, jumps and terminal states of a grid world or a bare ``(nrows, ncols)``."""
+    if isinstance(env_or_shape, (tuple, list, np.ndarray)):
+        nrows, ncols = (int(v) for v in env_or_shape)
+        return (nrows, ncols), {}, ()
+    base = getattr(env_or_shape, "unwrapped", env_or_shape)
+    shape = getattr(base, "shape", None)
+    if shape is None and hasattr(base, "nrows"):
+        shape = (base.nrows, base.ncols)
+    if shape is None:
+        raise TypeError(
+            f"expected a grid-world environment or an (nrows, ncols) shape, got "
+            f"{type(env_or_shape).__name__}"
+        )
+    jumps = dict(getattr(base, "jumps", {}) or {})
+    terminal = tuple(int(s) for s in getattr(base, "terminal_states", ()) or ())
+    return (int(shape[0]), int(shape[1])), jumps, terminal
+
+
+def plot_gridworld(
+    env_or_shape: Any,
+    *,
+    ax: Axes | None = None,
+    values: ArrayLike | None = None,
+    policy: ArrayLike | None = None,
+    special: bool = True,
+    fmt: str = "{:.1f}",
+    cmap: str = "RdYlGn",
+    title: str | None = None,
+    colorbar: bool = False,
+) -> Axes:
+    """Draw a grid world: cells, special states, a value heatmap and policy arrows.
+
+    Parameters
+    ----------
+    env_or_shape : GridWorld, gymnasium.Env or (nrows, ncols)
+        An environment with ``shape`` (or ``nrows``/``ncols``) and, optionally, ``jumps`` and
+        ``terminal_states`` (as :class:`rlcourse.envs.GridWorld` has); or a bare shape.
+    ax : matplotlib.axes.Axes, optional
+    values : array_like, shape (S,) or (nrows, ncols), optional
+        State values, drawn as a heatmap with each number printed in its cell.
+    policy : array_like, shape (S, A), optional
+        Action probabilities (actions 0 up, 1 right, 2 down, 3 left); an arrow is drawn for
+        every action whose probability equals the state's maximum (so ties show every
+        optimal action, as in Figure 3.5). Terminal states get no arrows.
+    special : bool
+        Label jump states A, B, ... and their targets A', B', ... with an arrow and the
+        jump's reward (Example 3.5), and shade terminal states.
+    fmt : str
+        Format of the printed values.
+    cmap : str
+        Colormap of the heatmap.
+    title : str, optional
+    colorbar : bool
+        Add a colorbar for the heatmap.
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+    """
+    (nrows, ncols), jumps, terminal = _grid_layout(env_or_shape)
+    ax = _new_axes(ax, figsize=(0.8 * ncols + 0.6, 0.8 * nrows + 0.6))
+    S = nrows * ncols
+
+    if values is not None:
+        grid = np.asarray(values, dtype=float).reshape(nrows, ncols)
+        image = ax.imshow(
+            grid, cmap=cmap, origin="upper", extent=(-0.5, ncols - 0.5, nrows - 0.5, -0.5)
+        )
+        if colorbar:
+            ax.figure.colorbar(image, ax=ax, shrink=0.8)
+        lo, hi = np.nanmin(grid), np.nanmax(grid)
+        for (r, c), v in np.ndenumerate(grid):
+            # Dark text on the pale middle of a diverging map, light text on its dark ends.
+            shade = 0.5 if hi == lo else (v - lo) / (hi - lo)
+            colour = "white" if abs(shade - 0.5) > 0.38 else "black"
+            y = r - 0.22 if policy is not None else r
+            size = 7 if policy is not None else 9
+            ax.text(c, y, fmt.format(v), ha="center", va="center", fontsize=size, color=colour)
+
+    if special:
+        for s in terminal:
+            r, c = divmod(s, ncols)
+            ax.add_patch(
+                Rectangle((c - 0.5, r - 0.5), 1, 1, facecolor="0.6", edgecolor="none", zorder=1.5)
+            )
+        for letter, (source, (target, reward)) in zip(
+            _LETTERS, sorted(jumps.items()), strict=False
+        ):
+            (r0, c0), (r1, c1) = source, target
+            ax.text(
+                c0 - 0.42,
+                r0 - 0.42,
+                letter,
+                ha="left",
+                va="top",
+                fontsize=9,
+                fontweight="bold",
+                zorder=3,
+            )
+            ax.text(
+                c1 - 0.42,
+                r1 - 0.42,
+                letter + "'",
+                ha="left",
+                va="top",
+                fontsize=9,
+                fontweight="bold",
+                zorder=3,
+            )
+            ax.add_patch(
+                FancyArrowPatch(
+                    (c0 + 0.15, r0 + 0.3),
+                    (c1 + 0.15, r1 - 0.3),
+                    connectionstyle="arc3,rad=-0.3",
+                    arrowstyle="-|>",
+                    mutation_scale=10,
+                    color="tab:blue",
+                    alpha=0.8,
+                    lw=1.2,
+                    zorder=3,
+                )
+            )
+            # In the source cell's corner, clear of the value printed in the middle.
+            ax.text(
+                c0 + 0.42,
+                r0 - 0.42,
+                f"{reward:+g}",
+                ha="right",
+                va="top",
+                fontsize=8,
+                color="tab:blue",
+                fontweight="bold",
+                zorder=3,
+            )
+
+    if policy is not None:
+        pi = np.asarray(policy, dtype=float)
+        if pi.shape[0] != S or pi.ndim != 2 or pi.shape[1] > len(_ARROW_XY):
+            raise ValueError(f"policy must have shape ({S}, A <= 4), got {pi.shape}")
+        best = pi >= pi.max(axis=1, keepdims=True) - 1e-9
+        best[list(terminal)] = False
+        centre_dy = 0.12 if values is not None else 0.0
+        length = 0.3
+        for s, a in zip(*np.nonzero(best), strict=True):
+            r, c = divmod(int(s), ncols)
+            dx, dy = _ARROW_XY[a] * length
+            ax.annotate(
+                "",
+                xy=(c + dx, r + centre_dy + dy),
+                xytext=(c, r + centre_dy),
+                arrowprops={"arrowstyle": "->", "lw": 1.2, "color": "black"},
+                zorder=4,
+            )
+
+    ax.set_xlim(-0.5, ncols - 0.5)
+    ax.set_ylim(nrows - 0.5, -0.5)
+    ax.set_xticks(np.arange(-0.5, ncols), minor=True)
+    ax.set_yticks(np.arange(-0.5, nrows), minor=True)
+    ax.grid(which="minor", color="0.3", linewidth=0.8)
+    ax.tick_params(which="both", length=0, labelbottom=False, labelleft=False)
+    ax.set_xticks([])
+    ax.set_yticks([])
+    for x in range(ncols + 1):
+        ax.axvline(x - 0.5, color="0.3", lw=0.8, zorder=2)
+    for y in range(nrows + 1):
+        ax.axhline(y - 0.5, color="0.3", lw=0.8, zorder=2)
+    ax.set_aspect("equal")
+    if title is not None:
+        ax.set_title(title)
+    return ax
+
+
+def plot_values(
+    V: ArrayLike,
+    shape: Any,
+    *,
+    ax: Axes | None = None,
+    fmt: str = "{:.1f}",
+    cmap: str = "RdYlGn",
+    title: str | None = None,
+    special: bool = True,
+    colorbar: bool = False,
+) -> Axes:
+    """Heatmap of state values on a grid, numbers printed (Figures 3.2, 3.5, 4.1).
+
+    Parameters
+    ----------
+    V : array_like, shape (S,)
+    shape : (nrows, ncols) or a grid-world environment
+    ax, fmt, cmap, title, special, colorbar
+        As in :func:`plot_gridworld`.
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+    """
+    return plot_gridworld(
+        shape,
+        ax=ax,
+        values=V,
+        special=special,
+        fmt=fmt,
+        cmap=cmap,
+        title=title,
+        colorbar=colorbar,
+    )
+
+
+def plot_policy(
+    policy: ArrayLike,
+    shape: Any,
+    *,
+    ax: Axes | None = None,
+    title: str | None = None,
+    special: bool = True,
+) -> Axes:
+    """Arrows of a policy on a grid, one per most probable action (Figure 3.5, right).
+
+    Parameters
+    ----------
+    policy : array_like, shape (S, A)
+    shape : (nrows, ncols) or a grid-world environment
+    ax, title, special
+        As in :func:`plot_gridworld`.
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+    """
+    return plot_gridworld(shape, ax=ax, policy=policy, special=special, title=title)
+
+
+def _moving_average(y: np.ndarray, window: int) -> np.ndarray:
+    """Trailing mean over up to ``window`` points (shorter at the start), same length as ``y``."""
+    c = np.cumsum(np.insert(y, 0, 0.0, axis=-1), axis=-1)
+    t = np.arange(1, y.shape[-1] + 1)
+    lo = np.maximum(t - window, 0)
+    return (c[..., t] - c[..., lo]) / (t - lo)
+
+
+def plot_learning_curves(
+    curves: Mapping[str, ArrayLike],
+    *,
+    ax: Axes | None = None,
+    xlabel: str = "episode",
+    ylabel: str = "return",
+    smooth: int | None = None,
+    log: bool = False,
+    title: str | None = None,
+    x: ArrayLike | None = None,
+) -> Axes:
+    """Learning curves, one line per entry of ``curves``.
+
+    Parameters
+    ----------
+    curves : mapping of label to array_like, shape (T,) or (runs, T)
+        With several runs the mean is drawn with a band of one standard error.
+    ax : matplotlib.axes.Axes, optional
+    xlabel, ylabel : str
+    smooth : int, optional
+        Window of a trailing moving average applied to each run before averaging.
+    log : bool
+        Logarithmic y axis.
+    title : str, optional
+    x : array_like, shape (T,), optional
+        x coordinates (default 1..T).
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+    """
+    ax = _new_axes(ax, figsize=(6.0, 3.5))
+    for label, data in curves.items():
+        y = np.atleast_2d(np.asarray(data, dtype=float))
+        if smooth is not None and smooth > 1:
+            y = _moving_average(y, int(smooth))
+        xs = np.arange(1, y.shape[1] + 1) if x is None else np.asarray(x)
+        mean = y.mean(axis=0)
+        (line,) = ax.plot(xs, mean, label=label, lw=1.2)
+        if y.shape[0] > 1:
+            se = y.std(axis=0, ddof=1) / np.sqrt(y.shape[0])
+            ax.fill_between(xs, mean - se, mean + se, color=line.get_color(), alpha=0.2, lw=0)
+    if log:
+        ax.set_yscale("log")
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    if title is not None:
+        ax.set_title(title)
+    if curves:
+        ax.legend(frameon=False)
+    return ax
+
+
+def plot_bars(
+    values: Mapping[str, float],
+    *,
+    errors: Mapping[str, float] | None = None,
+    ax: Axes | None = None,
+    ylabel: str = "",
+    title: str | None = None,
+) -> Axes:
+    """Bar chart of named values, with optional error bars.
+
+    Parameters
+    ----------
+    values : mapping of label to float
+    errors : mapping of label to float, optional
+        Half-widths of the error bars.
+    ax : matplotlib.axes.Axes, optional
+    ylabel : str
+    title : str, optional
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+    """
+    ax = _new_axes(ax, figsize=(5.0, 3.5))
+    labels = list(values)
+    heights = [float(values[k]) for k in labels]
+    yerr = None if errors is None else [float(errors.get(k, 0.0)) for k in labels]
+    ax.bar(np.arange(len(labels)), heights, yerr=yerr, capsize=3 if yerr else 0, color="tab:blue")
+    ax.set_xticks(np.arange(len(labels)), labels)
+    ax.set_ylabel(ylabel)
+    if title is not None:
+        ax.set_title(title)
+    return ax

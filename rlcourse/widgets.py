@@ -1,0 +1,242 @@
+"""Slider panels for ε, λ, γ and friends: one call, two renderings.
+
+A chapter calls :func:`interactive_figure` with a function that draws a figure and the
+parameters to vary. In JupyterLab it returns live ipywidgets sliders that redraw on every move.
+In the built book no kernel runs, so (when ``RLCOURSE_STATIC_WIDGETS=1``, which the book build
+sets) the figure is drawn at build time for every point of a small grid and shown with plain
+HTML range inputs and a few lines of inline JavaScript that swap the pictures: the slider works
+on the published page, offline (DESIGN.md, "Sliders").
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import io
+import itertools
+import json
+import os
+import time
+import uuid
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+
+STATIC_ENV = "RLCOURSE_STATIC_WIDGETS"
+MAX_FRAMES = 200
+# Swaps the precomputed picture when a range input moves; no library, no network.
+_SCRIPT = (
+    "(function(){var root=document.getElementById('__UID__');"
+    "var data=root.querySelector('script[type=\"application/json\"]');"
+    "var frames=JSON.parse(data.textContent);"
+    "var sliders=root.querySelectorAll('input.rlw-slider');"
+    "var img=root.querySelector('img');"
+    "function update(){var key=[];sliders.forEach(function(s){key.push(s.value);"
+    "var labels=JSON.parse(s.dataset.labels);"
+    "s.parentNode.querySelector('output').textContent=labels[+s.value];});"
+    "img.src='data:image/png;base64,'+frames[key.join(',')];"
+    "root.dataset.key=key.join(',');}"
+    "sliders.forEach(function(s){s.addEventListener('input',update);});})();"
+)
+
+Param = tuple[float, float, float] | tuple[float, float, float, float] | Sequence[Any]
+
+
+def static_mode() -> bool:
+    """True when figures are precomputed (the book build sets ``RLCOURSE_STATIC_WIDGETS``)."""
+    return os.environ.get(STATIC_ENV, "").strip().lower() in {"1", "true", "yes", "on"}
+
+
+def grid_values(spec: Param) -> tuple[list[Any], Any]:
+    """The values a slider takes and its initial value.
+
+    ``(start, stop, step)`` gives ``start, start + step, ..., stop`` (``stop`` included) and
+    starts in the middle; ``(start, stop, step, initial)`` starts at ``initial`` (rounded to the
+    grid); a list gives its own values and starts at the first.
+    """
+    if (
+        isinstance(spec, tuple)
+        and len(spec) in (3, 4)
+        and all(isinstance(x, int | float) for x in spec)
+    ):
+        start, stop, step = spec[:3]
+        if step <= 0 or stop < start:
+            raise ValueError(f"slider range {spec!r}: need start <= stop and step > 0")
+        n = int(round((stop - start) / step)) + 1
+        values = [start + i * step for i in range(n)]
+        if all(isinstance(x, int) for x in spec):
+            values = [int(v) for v in values]
+        else:
+            values = [float(round(v, 10)) for v in values]
+        if len(spec) == 4:
+            initial = min(values, key=lambda v: abs(v - spec[3]))
+        else:
+            initial = values[len(values) // 2]
+        return values, initial
+    values = list(spec)
+    if not values:
+        raise ValueError("a slider needs at least one value")
+    return values, values[0]
+
+
+def render_png(fn: Callable[..., Any], kwargs: dict[str, Any], dpi: int = 90) -> bytes:
+    """Call ``fn(**kwargs)`` for a matplotlib figure and return it as PNG bytes (closing it)."""
+    import matplotlib.pyplot as plt
+
+    fig = fn(**kwargs)
+    if fig is None:
+        raise TypeError(f"{getattr(fn, '__name__', fn)} must return a matplotlib Figure")
+    buf = io.BytesIO()
+    try:
+        fig.savefig(buf, format="png", dpi=dpi, bbox_inches="tight")
+    finally:
+        plt.close(fig)
+    return buf.getvalue()
+
+
+def _label(value: Any) -> str:
+    if isinstance(value, float):
+        return f"{value:.3g}"
+    return str(value)
+
+
+def static_html(fn: Callable[..., Any], params: dict[str, Param], *, dpi: int = 90) -> str:
+    """HTML (with inline JS) showing ``fn`` precomputed over the grid of ``params``."""
+    names = list(params)
+    grids = {name: grid_values(spec) for name, spec in params.items()}
+    total = int(np.prod([len(grids[n][0]) for n in names]))
+    if total > MAX_FRAMES:
+        raise ValueError(
+            f"{total} precomputed frames is too many for a page (limit {MAX_FRAMES}); "
+            "use coarser steps"
+        )
+    frames = {}
+    for combo in itertools.product(*(range(len(grids[n][0])) for n in names)):
+        kwargs = {n: grids[n][0][i] for n, i in zip(names, combo, strict=True)}
+        png = render_png(fn, kwargs, dpi=dpi)
+        frames[",".join(map(str, combo))] = base64.b64encode(png).decode("ascii")
+    uid = "rlw-" + uuid.uuid4().hex[:8]
+    start = [grids[n][0].index(grids[n][1]) for n in names]
+    rows = []
+    for k, n in enumerate(names):
+        values = grids[n][0]
+        labels = json.dumps([_label(v) for v in values])
+        rows.append(
+            f'<label style="display:flex;align-items:center;gap:.6em;margin:.2em 0">'
+            f'<span style="min-width:4em">{html.escape(n)}</span>'
+            f'<input type="range" class="rlw-slider" data-k="{k}" data-labels=\'{labels}\' '
+            f'min="0" max="{len(values) - 1}" step="1" value="{start[k]}" '
+            f'aria-label="{html.escape(n)}" style="flex:1;max-width:22em">'
+            f'<output class="rlw-value">{html.escape(_label(values[start[k]]))}</output>'
+            f"</label>"
+        )
+    key = ",".join(map(str, start))
+    script = _SCRIPT.replace("__UID__", uid)
+    return (
+        f'<div id="{uid}" class="rlcourse-slider" data-key="{key}">'
+        + "".join(rows)
+        + f'<img alt="figure for the slider values" src="data:image/png;base64,{frames[key]}" '
+        f'style="max-width:100%">'
+        + f'<script type="application/json">{json.dumps(frames)}</script>'
+        + f"<script>{script}</script></div>"
+    )
+
+
+class StaticFigure:
+    """The static rendering: displays as HTML in a notebook output."""
+
+    def __init__(self, markup: str) -> None:
+        self.markup = markup
+
+    def _repr_html_(self) -> str:
+        return self.markup
+
+
+def _slider(name: str, values: list[Any], initial: Any):
+    import ipywidgets as w
+
+    layout = w.Layout(width="28em")
+    style = {"description_width": "4em"}
+    if (
+        all(isinstance(v, int | float) and not isinstance(v, bool) for v in values)
+        and len(values) > 1
+    ):
+        diffs = np.diff(values)
+        if np.allclose(diffs, diffs[0]):
+            cls = w.IntSlider if all(isinstance(v, int) for v in values) else w.FloatSlider
+            return cls(
+                value=initial,
+                min=values[0],
+                max=values[-1],
+                step=diffs[0] if cls is w.FloatSlider else int(diffs[0]),
+                description=name,
+                continuous_update=False,
+                readout_format=".3g",
+                layout=layout,
+                style=style,
+            )
+    return w.SelectionSlider(
+        options=values,
+        value=initial,
+        description=name,
+        continuous_update=False,
+        layout=layout,
+        style=style,
+    )
+
+
+def live_widget(fn: Callable[..., Any], params: dict[str, Param], *, dpi: int = 90):
+    """The live rendering: ipywidgets sliders over the ranges; each move redraws the figure."""
+    import ipywidgets as w
+
+    sliders = {}
+    for name, spec in params.items():
+        values, initial = grid_values(spec)
+        sliders[name] = _slider(name, values, initial)
+    image = w.Image(format="png")
+    status = w.HTML()
+
+    def redraw(_change: Any = None) -> None:
+        t0 = time.perf_counter()
+        image.value = render_png(fn, {n: s.value for n, s in sliders.items()}, dpi=dpi)
+        status.value = f"<small>redrawn in {time.perf_counter() - t0:.2f} s</small>"
+
+    for s in sliders.values():
+        s.observe(redraw, names="value")
+    redraw()
+    return w.VBox([*sliders.values(), image, status])
+
+
+def interactive_figure(
+    fn: Callable[..., Any], *, static: bool | None = None, dpi: int = 90, **params: Param
+):
+    """Show ``fn(**params)`` with one slider per parameter.
+
+    Parameters
+    ----------
+    fn : callable
+        ``fn(**values) -> matplotlib.figure.Figure``; keep it fast (well under a second), since
+        the live rendering calls it on every move and the book calls it once per grid point.
+    static : bool, optional
+        Force a rendering; by default static when ``RLCOURSE_STATIC_WIDGETS`` is set.
+    dpi : int
+        Resolution of the pictures.
+    **params
+        Each parameter as ``(start, stop, step)``, ``(start, stop, step, initial)`` or a list of
+        values. The static rendering draws every combination (at most 200).
+
+    Returns
+    -------
+    ipywidgets.VBox or StaticFigure
+        Displayed by the notebook when it is the cell's last expression.
+
+    Examples
+    --------
+    >>> interactive_figure(plot_values_for, gamma=(0.0, 0.99, 0.09))  # doctest: +SKIP
+    """
+    if not params:
+        raise ValueError("interactive_figure needs at least one parameter to vary")
+    if static if static is not None else static_mode():
+        return StaticFigure(static_html(fn, params, dpi=dpi))
+    return live_widget(fn, params, dpi=dpi)

@@ -1,0 +1,109 @@
+"""Plotting helpers draw what they are given, on the Agg backend, without warnings."""
+
+from __future__ import annotations
+
+import io
+import warnings
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+from matplotlib.patches import FancyArrowPatch, Rectangle  # noqa: E402
+
+from rlcourse import plotting  # noqa: E402
+from rlcourse.envs.gridworld import GridWorld  # noqa: E402
+from rlcourse.mdp import TabularMDP  # noqa: E402
+from rlcourse.planning import greedy_policy, q_from_v, uniform_policy, value_iteration  # noqa: E402
+
+
+def texts(ax) -> list[str]:
+    return [t.get_text() for t in ax.texts]
+
+
+def n_policy_arrows(ax) -> int:
+    return sum(1 for child in ax.get_children() if type(child).__name__ == "Annotation")
+
+
+def render(ax) -> None:
+    ax.figure.savefig(io.BytesIO(), format="png")
+
+
+@pytest.fixture(autouse=True)
+def no_warnings_and_close_figures():
+    before = set(plt.get_fignums())
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        yield
+    for num in set(plt.get_fignums()) - before:
+        plt.close(num)
+
+
+def test_gridworld_example_3_5_with_values_and_policy() -> None:
+    env = GridWorld.example_3_5()
+    mdp = TabularMDP.from_env(env, gamma=0.9)
+    V, _ = value_iteration(mdp)
+    policy = greedy_policy(q_from_v(mdp, V), atol=1e-6, ties="uniform")
+    ax = plotting.plot_gridworld(env, values=V, policy=policy, title="Figure 3.5")
+    labels = texts(ax)
+    # Special states of Example 3.5 and their jump rewards.
+    for label in ("A", "B", "A'", "B'", "+10", "+5"):
+        assert label in labels
+    assert "24.4" in labels and "11.7" in labels  # S&B Figure 3.5 v*(A) and bottom-right
+    assert sum(isinstance(p, FancyArrowPatch) for p in ax.patches) == 2  # A -> A', B -> B'
+    # Figure 3.5 pi*: rows of 11, 7, 9, 9, 9 arrows (4 at A and B, 2 at each "ur"/"ul" cell).
+    assert n_policy_arrows(ax) == int((policy > 0).sum()) == 45
+    assert ax.get_title() == "Figure 3.5"
+    assert len(ax.images) == 1
+    render(ax)
+
+
+def test_gridworld_terminal_shading_and_no_arrows_there() -> None:
+    env = GridWorld.example_4_1()
+    ax = plotting.plot_gridworld(env, policy=uniform_policy(16, 4))
+    shaded = [p for p in ax.patches if isinstance(p, Rectangle) and p.get_facecolor()[0] < 0.9]
+    assert len(shaded) == 2
+    assert n_policy_arrows(ax) == 14 * 4  # every action ties; none drawn on terminal corners
+    render(ax)
+
+
+def test_plot_values_and_policy_on_shape() -> None:
+    fig, (left, right) = plt.subplots(1, 2)
+    n_open = len(plt.get_fignums())
+    V = np.arange(12.0)
+    ax = plotting.plot_values(V, (3, 4), ax=left, fmt="{:.0f}", colorbar=True)
+    assert ax is left
+    assert texts(ax) == [str(i) for i in range(12)]
+    policy = np.eye(4)[np.arange(12) % 4]
+    assert plotting.plot_policy(policy, (3, 4), ax=right) is right
+    assert n_policy_arrows(right) == 12
+    assert len(plt.get_fignums()) == n_open  # given an ax, no new figure
+    render(ax)
+    with pytest.raises(ValueError, match="policy"):
+        plotting.plot_policy(np.ones((5, 4)) / 4, (3, 4))
+    with pytest.raises(TypeError):
+        plotting.plot_gridworld(object())
+
+
+def test_plot_learning_curves() -> None:
+    rng = np.random.default_rng(0)
+    curves = {"one run": rng.normal(size=50), "five runs": rng.normal(size=(5, 50)).cumsum(1)}
+    ax = plotting.plot_learning_curves(curves, xlabel="step", ylabel="reward", smooth=5)
+    assert [line.get_label() for line in ax.lines] == ["one run", "five runs"]
+    assert len(ax.collections) == 1  # standard-error band only for several runs
+    assert ax.get_xlabel() == "step" and ax.get_ylabel() == "reward"
+    # Smoothing is a trailing mean: the 10th point averages points 6..10 (1-based).
+    expected = curves["one run"][5:10].mean()
+    assert ax.lines[0].get_ydata()[9] == pytest.approx(expected)
+    log_ax = plotting.plot_learning_curves({"x": np.arange(1.0, 20.0)}, log=True)
+    assert log_ax.get_yscale() == "log"
+    render(ax)
+
+
+def test_plot_bars() -> None:
+    ax = plotting.plot_bars({"MC": 0.3, "TD": 0.1}, errors={"MC": 0.05}, ylabel="RMS")
+    assert [t.get_text() for t in ax.get_xticklabels()] == ["MC", "TD"]
+    render(ax)

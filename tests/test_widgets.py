@@ -1,0 +1,73 @@
+"""The slider call: live ipywidgets in JupyterLab, precomputed HTML in the book."""
+
+from __future__ import annotations
+
+import base64
+import json
+import re
+
+import matplotlib.pyplot as plt
+import numpy as np
+import pytest
+
+from rlcourse.widgets import grid_values, interactive_figure, static_mode
+
+
+def _figure(gamma: float, n: int = 10):
+    fig, ax = plt.subplots(figsize=(2, 1.5))
+    ax.plot(gamma ** np.arange(n))
+    ax.set_title(f"gamma={gamma}")
+    return fig
+
+
+def test_grid_values_ranges_lists_and_initial() -> None:
+    assert grid_values((0.0, 1.0, 0.25)) == ([0.0, 0.25, 0.5, 0.75, 1.0], 0.5)
+    assert grid_values((0.0, 1.0, 0.25, 0.8))[1] == 0.75
+    assert grid_values((1, 5, 2)) == ([1, 3, 5], 3)
+    assert grid_values([0.9, 0.5]) == ([0.9, 0.5], 0.9)
+    with pytest.raises(ValueError, match="step > 0"):
+        grid_values((0.0, 1.0, 0.0))
+    with pytest.raises(ValueError):
+        grid_values([])
+
+
+def test_static_mode_follows_environment(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("RLCOURSE_STATIC_WIDGETS", "1")
+    assert static_mode()
+    monkeypatch.setenv("RLCOURSE_STATIC_WIDGETS", "")
+    assert not static_mode()
+
+
+def test_static_rendering_has_one_distinct_png_per_grid_point() -> None:
+    out = interactive_figure(_figure, static=True, gamma=[0.0, 0.5, 0.9], n=[5, 10])
+    markup = out._repr_html_()
+    frames = json.loads(re.search(r'<script type="application/json">(.*?)</script>', markup)[1])
+    assert sorted(frames) == [f"{i},{j}" for i in range(3) for j in range(2)]
+    pngs = {base64.b64decode(v)[:8] for v in frames.values()}
+    assert pngs == {b"\x89PNG\r\n\x1a\n"}
+    assert len(set(frames.values())) == 6, "each parameter combination draws its own figure"
+    assert markup.count('type="range"') == 2
+    assert "http" not in markup.replace('xmlns="http://www.w3.org/2000/svg"', "")
+    assert plt.get_fignums() == [], "figures are closed after rendering"
+
+
+def test_static_rendering_refuses_huge_grids() -> None:
+    with pytest.raises(ValueError, match="too many"):
+        interactive_figure(_figure, static=True, gamma=(0.0, 1.0, 0.01), n=(1, 10, 1))
+
+
+def test_live_rendering_redraws_on_slider_move() -> None:
+    box = interactive_figure(_figure, static=False, gamma=(0.0, 0.9, 0.3))
+    slider, image, status = box.children
+    before = image.value
+    assert before[:4] == b"\x89PNG"
+    slider.value = 0.0
+    assert image.value != before
+    assert "redrawn in" in status.value
+
+
+def test_figure_function_must_return_a_figure() -> None:
+    with pytest.raises(TypeError, match="must return a matplotlib Figure"):
+        interactive_figure(lambda gamma: None, static=True, gamma=[0.5])
+    with pytest.raises(ValueError, match="at least one parameter"):
+        interactive_figure(_figure)
