@@ -6,7 +6,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 BOOK_FLAGS := -W -n --keep-going
 
-.PHONY: book serve test exercises bench lint clean chromium
+.PHONY: install book serve test exercises bench lint clean chromium
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -14,12 +14,14 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet -e '.[dev]'
 	touch $(STAMP)
 
+install: $(STAMP)
+
 book/_vendor/.done: tools/vendor_assets.py | $(STAMP)
 	$(BIN)/python tools/vendor_assets.py
 	touch $@
 
 book: $(STAMP) book/_vendor/.done
-	RLCOURSE_STATIC_WIDGETS=1 MPLBACKEND=Agg PATH="$(CURDIR)/$(BIN):$$PATH" \
+	RLCOURSE_STATIC_WIDGETS=1 PATH="$(CURDIR)/$(BIN):$$PATH" \
 		$(BIN)/jupyter-book build book $(BOOK_FLAGS)
 
 serve: book
@@ -39,7 +41,7 @@ exercises: $(STAMP)
 	$(BIN)/rlcourse release
 
 bench: $(STAMP)
-	MPLBACKEND=Agg $(BIN)/python benchmarks/run.py
+	$(BIN)/python benchmarks/run.py
 
 lint: $(STAMP)
 	$(BIN)/ruff check rlcourse tests benchmarks tools

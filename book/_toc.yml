@@ -4,13 +4,22 @@ format: jb-book
 root: intro
 parts:
   - caption: Foundations
-    numbered: true
     chapters:
       - file: chapters/01-what-is-rl
       - file: chapters/02-mdp
+  - caption: Tabular methods
+    chapters:
+      - file: chapters/03-dynamic-programming
+      - file: chapters/04-exploration
+      - file: chapters/05-mc-td
+      - file: chapters/06-td-control
   - caption: Exercises
     chapters:
       - file: exercises/ex01-mdp/ex01-mdp
+      - file: exercises/ex02-dp/ex02-dp
+      - file: exercises/ex03-exploration/ex03-exploration
+      - file: exercises/ex04-mc-td/ex04-mc-td
+      - file: exercises/ex05-td-control/ex05-td-control
   - caption: Reference
     chapters:
       - file: notation

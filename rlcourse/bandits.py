@@ -169,7 +169,8 @@ def run_testbed(
         H_{t+1}(a) = H_t(a) + \alpha\,(R_t - \bar R_t)\,\bigl(\mathbb{1}[a = A_t]
         - \pi_t(a)\bigr),
 
-    with :math:`\bar R_t` the running average reward (or 0 without baseline).
+    with :math:`\bar R_t` the average of the rewards up to and including time t (or 0
+    without baseline).
 
     Parameters
     ----------
@@ -256,11 +257,12 @@ def run_testbed(
         frac_optimal[t] = np.mean(actions == optimal)
 
         if method == "gradient":
+            # The baseline includes the current reward (S&B §2.8: "up through and including t").
+            r_bar += (rewards - r_bar) / (t + 1)
             advantage = rewards - r_bar if baseline else rewards
             one_hot = np.zeros((n, k))
             one_hot[rows, actions] = 1.0
             H += alpha * advantage[:, None] * (one_hot - probs)
-            r_bar += (rewards - r_bar) / (t + 1)
         else:
             N[rows, actions] += 1
             step = 1.0 / N[rows, actions] if step_size is None else step_size

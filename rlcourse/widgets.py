@@ -24,6 +24,8 @@ from typing import Any
 import numpy as np
 
 STATIC_ENV = "RLCOURSE_STATIC_WIDGETS"
+# benchmarks/ sets this to a file path to collect how long each figure takes to redraw.
+TIMINGS_ENV = "RLCOURSE_WIDGET_TIMINGS"
 MAX_FRAMES = 200
 # Swaps the precomputed picture when a range input moves; no library, no network.
 _SCRIPT = (
@@ -48,7 +50,17 @@ def static_mode() -> bool:
     return os.environ.get(STATIC_ENV, "").strip().lower() in {"1", "true", "yes", "on"}
 
 
-def grid_values(spec: Param) -> tuple[list[Any], Any]:
+def _pick(values: list[Any], wanted: Any) -> Any:
+    """The value of ``values`` nearest to ``wanted`` (equal, for non-numbers)."""
+    if wanted in values:
+        return wanted
+    try:
+        return min(values, key=lambda v: abs(v - wanted))
+    except TypeError:
+        raise ValueError(f"initial value {wanted!r} is not one of {values!r}") from None
+
+
+def grid_values(spec: Param, initial: Any = None) -> tuple[list[Any], Any]:
     """The values a slider takes and its initial value.
 
     ``(start, stop, step)`` gives ``start, start + step, ..., stop`` (``stop`` included) and
@@ -69,21 +81,20 @@ def grid_values(spec: Param) -> tuple[list[Any], Any]:
             values = [int(v) for v in values]
         else:
             values = [float(round(v, 10)) for v in values]
-        if len(spec) == 4:
-            initial = min(values, key=lambda v: abs(v - spec[3]))
-        else:
-            initial = values[len(values) // 2]
-        return values, initial
+        if initial is None:
+            initial = spec[3] if len(spec) == 4 else values[len(values) // 2]
+        return values, _pick(values, initial)
     values = list(spec)
     if not values:
         raise ValueError("a slider needs at least one value")
-    return values, values[0]
+    return values, values[0] if initial is None else _pick(values, initial)
 
 
 def render_png(fn: Callable[..., Any], kwargs: dict[str, Any], dpi: int = 90) -> bytes:
     """Call ``fn(**kwargs)`` for a matplotlib figure and return it as PNG bytes (closing it)."""
     import matplotlib.pyplot as plt
 
+    start = time.perf_counter()
     fig = fn(**kwargs)
     if fig is None:
         raise TypeError(f"{getattr(fn, '__name__', fn)} must return a matplotlib Figure")
@@ -92,7 +103,18 @@ def render_png(fn: Callable[..., Any], kwargs: dict[str, Any], dpi: int = 90) ->
         fig.savefig(buf, format="png", dpi=dpi, bbox_inches="tight")
     finally:
         plt.close(fig)
+    _record_timing(fn, kwargs, time.perf_counter() - start)
     return buf.getvalue()
+
+
+def _record_timing(fn: Callable[..., Any], kwargs: dict[str, Any], seconds: float) -> None:
+    path = os.environ.get(TIMINGS_ENV)
+    if not path:
+        return
+    name = f"{getattr(fn, '__module__', '?')}.{getattr(fn, '__qualname__', repr(fn))}"
+    record = {"figure": name, "params": {k: repr(v) for k, v in kwargs.items()}, "s": seconds}
+    with open(path, "a", encoding="utf-8") as handle:
+        handle.write(json.dumps(record) + "\n")
 
 
 def _label(value: Any) -> str:
@@ -101,10 +123,17 @@ def _label(value: Any) -> str:
     return str(value)
 
 
-def static_html(fn: Callable[..., Any], params: dict[str, Param], *, dpi: int = 90) -> str:
+def static_html(
+    fn: Callable[..., Any],
+    params: dict[str, Param],
+    *,
+    dpi: int = 90,
+    initial: dict[str, Any] | None = None,
+) -> str:
     """HTML (with inline JS) showing ``fn`` precomputed over the grid of ``params``."""
     names = list(params)
-    grids = {name: grid_values(spec) for name, spec in params.items()}
+    initial = initial or {}
+    grids = {name: grid_values(spec, initial.get(name)) for name, spec in params.items()}
     total = int(np.prod([len(grids[n][0]) for n in names]))
     if total > MAX_FRAMES:
         raise ValueError(
@@ -186,14 +215,21 @@ def _slider(name: str, values: list[Any], initial: Any):
     )
 
 
-def live_widget(fn: Callable[..., Any], params: dict[str, Param], *, dpi: int = 90):
+def live_widget(
+    fn: Callable[..., Any],
+    params: dict[str, Param],
+    *,
+    dpi: int = 90,
+    initial: dict[str, Any] | None = None,
+):
     """The live rendering: ipywidgets sliders over the ranges; each move redraws the figure."""
     import ipywidgets as w
 
+    initial = initial or {}
     sliders = {}
     for name, spec in params.items():
-        values, initial = grid_values(spec)
-        sliders[name] = _slider(name, values, initial)
+        values, start = grid_values(spec, initial.get(name))
+        sliders[name] = _slider(name, values, start)
     image = w.Image(format="png")
     status = w.HTML()
 
@@ -209,7 +245,12 @@ def live_widget(fn: Callable[..., Any], params: dict[str, Param], *, dpi: int = 
 
 
 def interactive_figure(
-    fn: Callable[..., Any], *, static: bool | None = None, dpi: int = 90, **params: Param
+    fn: Callable[..., Any],
+    *,
+    static: bool | None = None,
+    dpi: int = 90,
+    initial: dict[str, Any] | None = None,
+    **params: Param,
 ):
     """Show ``fn(**params)`` with one slider per parameter.
 
@@ -222,6 +263,8 @@ def interactive_figure(
         Force a rendering; by default static when ``RLCOURSE_STATIC_WIDGETS`` is set.
     dpi : int
         Resolution of the pictures.
+    initial : dict, optional
+        Starting value of some sliders, e.g. ``{"gamma": 0.9}`` (nearest grid value).
     **params
         Each parameter as ``(start, stop, step)``, ``(start, stop, step, initial)`` or a list of
         values. The static rendering draws every combination (at most 200).
@@ -238,5 +281,5 @@ def interactive_figure(
     if not params:
         raise ValueError("interactive_figure needs at least one parameter to vary")
     if static if static is not None else static_mode():
-        return StaticFigure(static_html(fn, params, dpi=dpi))
-    return live_widget(fn, params, dpi=dpi)
+        return StaticFigure(static_html(fn, params, dpi=dpi, initial=initial))
+    return live_widget(fn, params, dpi=dpi, initial=initial)

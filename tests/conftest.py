@@ -36,6 +36,14 @@ def tool_env(**extra: str) -> dict[str, str]:
     return env
 
 
+def book_env() -> dict[str, str]:
+    """The book build's environment: static sliders, and the kernel's own inline matplotlib
+    backend (an MPLBACKEND inherited from the tests would silently drop plt.show() figures)."""
+    env = tool_env(RLCOURSE_STATIC_WIDGETS="1")
+    env.pop("MPLBACKEND", None)
+    return env
+
+
 @pytest.fixture(scope="session")
 def root() -> Path:
     return ROOT
@@ -50,7 +58,7 @@ def built_book() -> Path:
         subprocess.run([sys.executable, str(ROOT / "tools" / "vendor_assets.py")], check=True)
     proc = subprocess.run(
         [str(BIN / "jupyter-book"), "build", str(ROOT / "book"), "-W", "-n", "--keep-going"],
-        env=tool_env(RLCOURSE_STATIC_WIDGETS="1", MPLBACKEND="Agg"),
+        env=book_env(),
         capture_output=True,
         text=True,
     )

@@ -46,7 +46,9 @@ def files(tmp_path_factory) -> dict[str, Path]:
     paths["text"].write_text("Dear grader, ...\n")
     paths["badjson"].write_text('{"cells": [')
     paths["nocells"].write_text(json.dumps({"hello": 1}))
-    nbformat.write(nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell("1")]), paths["plain"])
+    nbformat.write(
+        nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell("1")]), paths["plain"]
+    )
     nbformat.write(solution(A), paths["solution"])
     paths["release"].parent.mkdir()
     nbformat.write(release(A), paths["release"])

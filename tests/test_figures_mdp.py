@@ -77,7 +77,7 @@ def test_gamma_figure_returns_a_figure_at_slider_values(gamma: float) -> None:
     fig.savefig(io.BytesIO(), format="png")
     texts = [t.get_text() for t in fig.axes[0].texts]
     # The value of A is printed in its cell.
-    assert f"{figs.random_policy_values(gamma)[1]:.1f}" in texts
+    assert f"{figs.random_policy_values(gamma)[1]:.2f}" in texts
 
 
 @pytest.mark.parametrize("action", [None, 0, 1])

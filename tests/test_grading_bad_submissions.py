@@ -24,7 +24,9 @@ def _damaged() -> dict[str, object]:
     subs: dict[str, object] = {"alice": solution(A), "bob": release(A)}
 
     loop = solution(A)
-    cell(loop, "epsilon_soft_policy").source = (
+    cell(
+        loop, "epsilon_soft_policy"
+    ).source = (
         "def epsilon_soft_policy(actions, n_actions, epsilon):\n    while True:\n        pass\n"
     )
     subs["dave"] = loop

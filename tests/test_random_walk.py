@@ -37,6 +37,17 @@ def test_check_env_without_warnings(kwargs: dict) -> None:
         check_env(env.unwrapped)
 
 
+@pytest.mark.parametrize(
+    "kwargs", [{}, {"n_states": 19}, {"controllable": True, "render_mode": "ansi"}]
+)
+def test_check_env_bare_instance(kwargs: dict) -> None:
+    # A bare instance has no spec, so the checker would warn that it cannot re-make it in
+    # other render modes; the registered id above covers those.
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_env(RandomWalk(**kwargs), skip_render_check=True)
+
+
 def test_spaces_and_start() -> None:
     env = RandomWalk()
     assert env.observation_space.n == 7 and env.action_space.n == 1

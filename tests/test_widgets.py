@@ -25,6 +25,10 @@ def test_grid_values_ranges_lists_and_initial() -> None:
     assert grid_values((0.0, 1.0, 0.25, 0.8))[1] == 0.75
     assert grid_values((1, 5, 2)) == ([1, 3, 5], 3)
     assert grid_values([0.9, 0.5]) == ([0.9, 0.5], 0.9)
+    assert grid_values([0.0, 0.5, 0.9], 0.85) == ([0.0, 0.5, 0.9], 0.9)
+    assert grid_values(["a", "b"], "b")[1] == "b"
+    with pytest.raises(ValueError, match="not one of"):
+        grid_values(["a", "b"], "c")
     with pytest.raises(ValueError, match="step > 0"):
         grid_values((0.0, 1.0, 0.0))
     with pytest.raises(ValueError):
@@ -49,6 +53,13 @@ def test_static_rendering_has_one_distinct_png_per_grid_point() -> None:
     assert markup.count('type="range"') == 2
     assert "http" not in markup.replace('xmlns="http://www.w3.org/2000/svg"', "")
     assert plt.get_fignums() == [], "figures are closed after rendering"
+
+
+def test_initial_values_start_both_renderings() -> None:
+    out = interactive_figure(_figure, static=True, initial={"gamma": 0.9}, gamma=[0.0, 0.9])
+    assert 'value="1"' in out._repr_html_()
+    box = interactive_figure(_figure, static=False, initial={"gamma": 0.9}, gamma=[0.0, 0.9])
+    assert box.children[0].value == 0.9
 
 
 def test_static_rendering_refuses_huge_grids() -> None:

@@ -43,6 +43,18 @@ def test_check_env_without_warnings(kwargs: dict) -> None:
         check_env(env.unwrapped)
 
 
+@pytest.mark.parametrize(
+    "kwargs",
+    [{}, {"king_moves": True, "stay": True, "stochastic_wind": True, "render_mode": "ansi"}],
+)
+def test_check_env_bare_instance(kwargs: dict) -> None:
+    # A bare instance has no spec, so the checker would warn that it cannot re-make it in
+    # other render modes; the registered id above covers those.
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_env(WindyGridWorld(**kwargs), skip_render_check=True)
+
+
 def test_layout_of_example_6_5() -> None:
     env = WindyGridWorld()
     assert env.observation_space.n == 70 and env.action_space.n == 4

@@ -42,7 +42,9 @@ def main() -> int:
         "format: jb-book\nroot: intro\nparts:\n  - caption: Preview\n    chapters:\n"
         f"{chapters}\n      - file: notation\n      - file: references\n"
     )
-    env = dict(os.environ, RLCOURSE_STATIC_WIDGETS="1", MPLBACKEND="Agg")
+    # No MPLBACKEND here: it would replace the kernel's inline backend and drop plt.show() figures.
+    env = dict(os.environ, RLCOURSE_STATIC_WIDGETS="1")
+    env.pop("MPLBACKEND", None)
     env["PATH"] = f"{Path(sys.executable).parent}{os.pathsep}{env.get('PATH', '')}"
     start = time.perf_counter()
     proc = subprocess.run(

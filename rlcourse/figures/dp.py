@@ -230,8 +230,14 @@ def convergence_figure(
     for label, d in deltas.items():
         d = np.asarray(d, dtype=float)
         k = np.arange(1, d.size + 1)
+        # Short runs (gamma = 1 on Example 4.1) would be invisible without markers.
+        marker = "o" if d.size < 20 else None
         (line,) = ax.semilogy(
-            k, np.where(d > 0, d, np.nan), lw=1.6, label=f"{label} ({d.size} sweeps)"
+            k,
+            np.where(d > 0, d, np.nan),
+            lw=1.6,
+            marker=marker,
+            label=f"{label} ({d.size} sweeps)",
         )
         if gammas is not None and label in gammas and gammas[label] < 1:
             bound = d[0] * gammas[label] ** (k - 1)
@@ -241,7 +247,7 @@ def convergence_figure(
         ax.text(ax.get_xlim()[1], tol, " tol", va="center", ha="left", fontsize=8, color="0.4")
     ax.set_xlabel("sweep $k$")
     ax.set_ylabel(r"$\max_s |v_{k}(s) - v_{k-1}(s)|$")
-    ax.set_title(r"Value iteration converges geometrically (dashed: $\gamma^{k-1}\,\Delta_1$)")
+    ax.set_title(r"Value iteration: change per sweep (dashed: bound $\gamma^{k-1}\,\Delta_1$)")
     ax.legend(frameon=False, fontsize=9)
     return fig
 

@@ -139,7 +139,7 @@ def gamma_figure(gamma: float, *, n_weights: int = 120) -> Figure:
         env,
         ax=ax_grid,
         values=V,
-        fmt="{:.1f}",
+        fmt="{:.2f}",
         title=rf"$v_\pi$, random policy, $\gamma = {gamma:g}$",
         colorbar=True,
     )

@@ -161,7 +161,8 @@ CASES = [
         "            break\n"
         "    return V, greedy_policy(P @ np.where(terminal, 0.0, V))\n",
         ("test_value_iteration",),
-        "greedy on the next state's value alone (argmax_a sum_s' p v(s')), not on q = r + gamma p v",
+        "greedy on the next state's value alone (argmax_a sum_s' p v(s')), not on "
+        "q = r + gamma p v",
     ),
     Wrong(
         "vi-one-sweep",

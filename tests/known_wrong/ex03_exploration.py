@@ -1,0 +1,161 @@
+"""Known-wrong answers to ex03-exploration."""
+
+from tests.known_wrong import Wrong
+
+ASSIGNMENT = "ex03-exploration"
+
+CASES = [
+    Wrong(
+        "probs-explore-non-greedy-only",
+        "epsilon_greedy_probs",
+        "def epsilon_greedy_probs(q, epsilon):\n"
+        "    q = np.asarray(q, dtype=float)\n"
+        "    greedy = q == q.max()\n"
+        "    p = np.where(greedy, 0.0, epsilon / max(len(q) - greedy.sum(), 1))\n"
+        "    return p + (1.0 - epsilon) * greedy / greedy.sum()\n",
+        ("test_epsilon_greedy_probs",),
+        "spreads epsilon over the non-greedy actions only: the greedy action gets 1 - epsilon",
+    ),
+    Wrong(
+        "probs-ties-not-shared",
+        "epsilon_greedy_probs",
+        "def epsilon_greedy_probs(q, epsilon):\n"
+        "    q = np.asarray(q, dtype=float)\n"
+        "    p = np.full(len(q), epsilon / len(q))\n"
+        "    p[np.argmax(q)] += 1.0 - epsilon\n"
+        "    return p\n",
+        ("test_epsilon_greedy_probs",),
+        "gives all the greedy mass to the first of several tied actions",
+    ),
+    Wrong(
+        "eg-explore-non-greedy-only",
+        "epsilon_greedy",
+        "def epsilon_greedy(q, epsilon, rng):\n"
+        "    q = np.asarray(q, dtype=float)\n"
+        "    best = np.flatnonzero(q == q.max())\n"
+        "    others = np.flatnonzero(q != q.max())\n"
+        "    if others.size and rng.random() < epsilon:\n"
+        "        return int(rng.choice(others))\n"
+        "    return int(rng.choice(best))\n",
+        ("test_epsilon_greedy",),
+        "the random branch never picks the greedy action: non-greedy frequency eps, not "
+        "eps (A-1)/A",
+    ),
+    Wrong(
+        "eg-global-random",
+        "epsilon_greedy",
+        "def epsilon_greedy(q, epsilon, rng):\n"
+        "    q = np.asarray(q, dtype=float)\n"
+        "    if np.random.random() < epsilon:\n"
+        "        return int(np.random.randint(len(q)))\n"
+        "    best = np.flatnonzero(q == q.max())\n"
+        "    return int(np.random.choice(best))\n",
+        ("test_epsilon_greedy",),
+        "uses the global np.random instead of rng: the same seed gives other actions",
+    ),
+    Wrong(
+        "eg-argmax-ties",
+        "epsilon_greedy",
+        "def epsilon_greedy(q, epsilon, rng):\n"
+        "    if rng.random() < epsilon:\n"
+        "        return int(rng.integers(len(q)))\n"
+        "    return int(np.argmax(q))\n",
+        ("test_epsilon_greedy",),
+        "breaks greedy ties with np.argmax (always the lowest index) instead of at random",
+    ),
+    Wrong(
+        "inc-divide-n-plus-one",
+        "incremental_update",
+        "def incremental_update(q, n, action, reward):\n"
+        "    q = np.array(q, dtype=float)\n"
+        "    n = np.array(n)\n"
+        "    n[action] += 1\n"
+        "    q[action] += (reward - q[action]) / (n[action] + 1)\n"
+        "    return q, n\n",
+        ("test_incremental_update",),
+        "divides by n + 1 after incrementing n (off by one)",
+    ),
+    Wrong(
+        "inc-no-increment",
+        "incremental_update",
+        "def incremental_update(q, n, action, reward):\n"
+        "    q = np.array(q, dtype=float)\n"
+        "    n = np.array(n)\n"
+        "    q[action] += (reward - q[action]) / (n[action] + 1)\n"
+        "    return q, n\n",
+        ("test_incremental_update",),
+        "forgets to increment the count n",
+    ),
+    Wrong(
+        "inc-in-place",
+        "incremental_update",
+        "def incremental_update(q, n, action, reward):\n"
+        "    n[action] += 1\n"
+        "    q[action] += (reward - q[action]) / n[action]\n"
+        "    return q, n\n",
+        ("test_incremental_update",),
+        "modifies the caller's arrays instead of returning new ones",
+    ),
+    Wrong(
+        "const-alpha-times-reward",
+        "constant_step_update",
+        "def constant_step_update(q, action, reward, alpha):\n"
+        "    q = np.array(q, dtype=float)\n"
+        "    q[action] += alpha * reward\n"
+        "    return q\n",
+        ("test_constant_step_update",),
+        "adds alpha * R instead of alpha * (R - Q)",
+    ),
+    Wrong(
+        "ucb-no-sqrt",
+        "ucb_action",
+        "def ucb_action(q, n, t, c):\n"
+        "    q = np.asarray(q, dtype=float)\n"
+        "    n = np.asarray(n)\n"
+        "    untried = np.flatnonzero(n == 0)\n"
+        "    if untried.size:\n"
+        "        return int(untried[0])\n"
+        "    return int(np.argmax(q + c * np.log(t) / n))\n",
+        ("test_ucb_action",),
+        "bonus c ln(t) / N without the square root",
+    ),
+    Wrong(
+        "ucb-divide-by-zero",
+        "ucb_action",
+        "def ucb_action(q, n, t, c):\n"
+        "    q = np.asarray(q, dtype=float)\n"
+        "    return int(np.argmax(q + c * np.sqrt(np.log(t) / np.asarray(n))))\n",
+        ("test_ucb_action",),
+        "ignores untried actions: divides by n = 0 (a numpy warning; nan at t = 1)",
+    ),
+    Wrong(
+        "ucb-untried-as-once",
+        "ucb_action",
+        "def ucb_action(q, n, t, c):\n"
+        "    q = np.asarray(q, dtype=float)\n"
+        "    n = np.maximum(np.asarray(n), 1)\n"
+        "    return int(np.argmax(q + c * np.sqrt(np.log(t) / n)))\n",
+        ("test_ucb_action",),
+        "avoids the division by zero by counting untried actions as tried once: they are no "
+        "longer maximising",
+    ),
+    Wrong(
+        "softmax-overflow",
+        "softmax_probs",
+        "def softmax_probs(q, temperature):\n"
+        "    e = np.exp(np.asarray(q, dtype=float) / temperature)\n"
+        "    return e / e.sum()\n",
+        ("test_softmax_probs",),
+        "no max subtraction: exp(1000) overflows to inf and the probabilities are nan",
+    ),
+    Wrong(
+        "softmax-temperature-multiplied",
+        "softmax_probs",
+        "def softmax_probs(q, temperature):\n"
+        "    z = np.asarray(q, dtype=float) * temperature\n"
+        "    e = np.exp(z - z.max())\n"
+        "    return e / e.sum()\n",
+        ("test_softmax_probs",),
+        "multiplies by the temperature instead of dividing",
+    ),
+]

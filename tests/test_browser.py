@@ -1,0 +1,128 @@
+"""The built site in headless Chromium (Debian's, driven by Playwright), with every request
+that is not for the local server blocked and recorded: each page loads, math renders, figures
+load, the sliders move and change their figure, and nothing leaves localhost."""
+
+from __future__ import annotations
+
+import functools
+import http.server
+import threading
+from collections.abc import Iterator
+from pathlib import Path
+from urllib.parse import urlparse
+
+import pytest
+
+from tests.conftest import require_tool
+from tests.test_book import toc_files
+
+pytestmark = pytest.mark.xdist_group("book")
+
+CHROMIUM_ARGS = [
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
+]
+
+
+class _Quiet(http.server.SimpleHTTPRequestHandler):
+    def log_message(self, *args: object) -> None:
+        pass
+
+
+@pytest.fixture(scope="module")
+def site(built_book: Path) -> Iterator[str]:
+    handler = functools.partial(_Quiet, directory=str(built_book))
+    server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), handler)
+    thread = threading.Thread(target=server.serve_forever, daemon=True)
+    thread.start()
+    yield f"http://127.0.0.1:{server.server_address[1]}"
+    server.shutdown()
+
+
+@pytest.fixture(scope="module")
+def browser():
+    executable = require_tool("/usr/bin/chromium")
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as pw:
+        b = pw.chromium.launch(executable_path=executable, headless=True, args=CHROMIUM_ARGS)
+        yield b
+        b.close()
+
+
+@pytest.fixture
+def page(browser, site):
+    context = browser.new_context()
+    blocked: list[str] = []
+    failed: list[str] = []
+
+    def route(r):
+        url = r.request.url
+        host = urlparse(url).hostname
+        if url.startswith(("data:", "blob:")) or host == "127.0.0.1":
+            r.continue_()
+        else:
+            blocked.append(url)
+            r.abort()
+
+    context.route("**/*", route)
+    p = context.new_page()
+    p.on("response", lambda resp: failed.append(resp.url) if resp.status >= 400 else None)
+    p.on("requestfailed", lambda req: None if req.url in blocked else failed.append(req.url))
+    p.blocked, p.failed = blocked, failed
+    yield p
+    context.close()
+
+
+@pytest.mark.parametrize("name", toc_files())
+def test_page_loads_offline_with_math_and_figures(page, site, name) -> None:
+    response = page.goto(f"{site}/{name}.html", wait_until="networkidle")
+    assert response is not None and response.status == 200
+    if page.locator(".math").count():
+        page.wait_for_selector("mjx-container", timeout=20_000)
+        assert page.locator("mjx-container").count() >= page.locator(".math").count() // 2
+        assert page.locator("mjx-merror").count() == 0, "MathJax reported a TeX error"
+    broken = page.evaluate(
+        "Array.from(document.images).filter(i => !(i.complete && i.naturalWidth > 0))"
+        ".map(i => i.src.slice(0, 80))"
+    )
+    assert broken == [], f"images that did not load: {broken}"
+    assert page.blocked == [], f"requests that tried to leave localhost: {page.blocked}"
+    assert page.failed == [], f"local requests that failed: {page.failed}"
+
+
+def _slider_pages() -> list[str]:
+    return [p for p in toc_files() if p.startswith("chapters/")]
+
+
+@pytest.mark.parametrize("name", _slider_pages())
+def test_sliders_move_and_change_the_figure(page, site, name) -> None:
+    page.goto(f"{site}/{name}.html", wait_until="networkidle")
+    panels = page.locator(".rlcourse-slider")
+    for i in range(panels.count()):
+        panel = panels.nth(i)
+        panel.scroll_into_view_if_needed()
+        slider = panel.locator("input.rlw-slider").first
+        before_src = panel.locator("img").get_attribute("src")
+        before_label = panel.locator("output").first.inner_text()
+        value = int(slider.input_value())
+        slider.focus()
+        key = "ArrowLeft" if value == int(slider.get_attribute("max")) else "ArrowRight"
+        page.keyboard.press(key)
+        assert int(slider.input_value()) != value, "the slider moved"
+        assert panel.locator("img").get_attribute("src") != before_src, "the figure changed"
+        assert panel.locator("output").first.inner_text() != before_label, "the label changed"
+        assert page.evaluate(
+            "el => el.complete && el.naturalWidth > 0", panel.locator("img").element_handle()
+        )
+    assert page.blocked == []
+
+
+def test_the_mdp_chapter_has_a_gamma_slider(page, site) -> None:
+    page.goto(f"{site}/chapters/02-mdp.html", wait_until="networkidle")
+    labels = page.locator(".rlcourse-slider label span").all_inner_texts()
+    assert any("gamma" in text or "γ" in text for text in labels), labels
