@@ -348,4 +348,7 @@ def policy_iteration(
         if not improve.any():
             break
         actions = np.where(improve, candidate, actions)
+    else:
+        # Stopped by max_iter: return the values of the policy returned, not of its parent.
+        V = evaluate(np.eye(mdp.n_actions)[actions], V)
     return V, np.eye(mdp.n_actions)[actions]

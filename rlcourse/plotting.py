@@ -72,6 +72,8 @@ def plot_gridworld(
     cmap: str = "RdYlGn",
     title: str | None = None,
     colorbar: bool = False,
+    vmin: float | None = None,
+    vmax: float | None = None,
 ) -> Axes:
     """Draw a grid world: cells, special states, a value heatmap and policy arrows.
 
@@ -97,6 +99,9 @@ def plot_gridworld(
     title : str, optional
     colorbar : bool
         Add a colorbar for the heatmap.
+    vmin, vmax : float, optional
+        Fix the colour scale (so that the frames of a slider share one); by default the range
+        of ``values``, widened around a constant array so that it draws in the neutral middle.
 
     Returns
     -------
@@ -108,15 +113,24 @@ def plot_gridworld(
 
     if values is not None:
         grid = np.asarray(values, dtype=float).reshape(nrows, ncols)
+        lo = float(np.nanmin(grid)) if vmin is None else float(vmin)
+        hi = float(np.nanmax(grid)) if vmax is None else float(vmax)
+        if hi <= lo:
+            # A constant array (v_0 = 0, say) would take the darkest colour; centre it instead.
+            lo, hi = lo - 1.0, hi + 1.0
         image = ax.imshow(
-            grid, cmap=cmap, origin="upper", extent=(-0.5, ncols - 0.5, nrows - 0.5, -0.5)
+            grid,
+            cmap=cmap,
+            origin="upper",
+            extent=(-0.5, ncols - 0.5, nrows - 0.5, -0.5),
+            vmin=lo,
+            vmax=hi,
         )
         if colorbar:
             ax.figure.colorbar(image, ax=ax, shrink=0.8)
-        lo, hi = np.nanmin(grid), np.nanmax(grid)
         for (r, c), v in np.ndenumerate(grid):
             # Dark text on the pale middle of a diverging map, light text on its dark ends.
-            shade = 0.5 if hi == lo else (v - lo) / (hi - lo)
+            shade = float(np.clip((v - lo) / (hi - lo), 0.0, 1.0))
             colour = "white" if abs(shade - 0.5) > 0.38 else "black"
             y = r - 0.22 if policy is not None else r
             size = 7 if policy is not None else 9

@@ -293,3 +293,11 @@ def test_policy_formats_and_errors(grid_4_1: TabularMDP) -> None:
     Q = planning.q_from_v(grid_4_1, np.full(16, 100.0))
     assert np.all(Q[[0, 15]] == 0.0)
     assert Q[1, 3] == -1.0 and Q[1, 2] == 99.0
+
+
+def test_policy_iteration_stopped_early_returns_its_policys_values() -> None:
+    """With max_iter=1 the values must be those of the policy returned (solve_linear)."""
+    mdp = TabularMDP.from_env(GridWorld.example_3_5(), 0.9)
+    start = np.zeros(mdp.n_states, dtype=int)
+    V, policy = planning.policy_iteration(mdp, policy0=start, max_iter=1)
+    np.testing.assert_allclose(V, planning.solve_linear(mdp, policy), atol=1e-9)

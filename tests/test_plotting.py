@@ -107,3 +107,11 @@ def test_plot_bars() -> None:
     ax = plotting.plot_bars({"MC": 0.3, "TD": 0.1}, errors={"MC": 0.05}, ylabel="RMS")
     assert [t.get_text() for t in ax.get_xticklabels()] == ["MC", "TD"]
     render(ax)
+
+
+def test_value_colour_scale_can_be_fixed_and_constant_arrays_are_neutral() -> None:
+    ax = plotting.plot_gridworld((2, 2), values=np.zeros(4))
+    assert ax.images[0].get_clim() == (-1.0, 1.0), "a constant array sits mid-scale"
+    ax = plotting.plot_gridworld((2, 2), values=np.arange(4.0), vmin=-10, vmax=10)
+    assert ax.images[0].get_clim() == (-10.0, 10.0)
+    plt.close("all")

@@ -43,7 +43,7 @@ from rlcourse.control import (
 from rlcourse.envs.gridworld import GridWorld
 from rlcourse.envs.windy import WindyGridWorld
 from rlcourse.mdp import TabularMDP
-from rlcourse.planning import greedy_policy, solve_linear, value_iteration
+from rlcourse.planning import greedy_policy, q_from_v, solve_linear, value_iteration
 from rlcourse.plotting import plot_learning_curves
 from rlcourse.rollout import mc_state_values
 
@@ -542,7 +542,9 @@ def greedy_vs_optimal(
     dict
         ``v_star`` (float), ``v_learned`` (per seed), ``sim_star`` and ``sim_learned`` (per
         seed): undiscounted return within the time limit, averaged over the start
-        distribution, ``horizon`` (the time limit), ``train_steps`` (per seed).
+        distribution, ``horizon`` (the time limit), ``train_steps`` (per seed) and
+        ``q_error`` (per seed): the largest :math:`|Q(s, a) - q_*(s, a)|` over non-terminal
+        states.
     """
     env = gymnasium.make(env_id)
     start = np.asarray(env.unwrapped.initial_state_distrib, dtype=float)
@@ -550,6 +552,7 @@ def greedy_vs_optimal(
     mdp = TabularMDP.from_env(env, gamma=gamma)
     undiscounted = TabularMDP.from_env(env, gamma=1.0)
     v_star, pi_star = value_iteration(mdp)
+    q_star = q_from_v(mdp, v_star)
 
     def simulate(policy: np.ndarray) -> float:
         v, _ = mc_state_values(
@@ -557,7 +560,7 @@ def greedy_vs_optimal(
         )
         return float(start @ v)
 
-    v_learned, sim_learned, steps = [], [], []
+    v_learned, sim_learned, steps, q_error = [], [], [], []
     for s in seeds:
         Q, stats = q_learning(
             env, n_episodes, alpha=alpha, gamma=gamma, epsilon=epsilon, seed=int(s)
@@ -566,6 +569,7 @@ def greedy_vs_optimal(
         v_learned.append(float(start @ solve_linear(mdp, pi)))
         sim_learned.append(simulate(pi))
         steps.append(int(stats.lengths.sum()))
+        q_error.append(float(np.abs(Q - q_star)[~mdp.terminal].max()))
     return {
         "v_star": float(start @ v_star),
         "v_learned": np.array(v_learned),
@@ -573,4 +577,5 @@ def greedy_vs_optimal(
         "sim_learned": np.array(sim_learned),
         "horizon": horizon,
         "train_steps": np.array(steps),
+        "q_error": np.array(q_error),
     }

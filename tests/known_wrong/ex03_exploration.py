@@ -64,47 +64,82 @@ CASES = [
         "breaks greedy ties with np.argmax (always the lowest index) instead of at random",
     ),
     Wrong(
-        "inc-divide-n-plus-one",
-        "incremental_update",
-        "def incremental_update(q, n, action, reward):\n"
+        "update-divide-n-plus-one",
+        "update_estimate",
+        "def update_estimate(q, n, action, reward, alpha=None):\n"
         "    q = np.array(q, dtype=float)\n"
         "    n = np.array(n)\n"
         "    n[action] += 1\n"
-        "    q[action] += (reward - q[action]) / (n[action] + 1)\n"
+        "    step = 1.0 / (n[action] + 1) if alpha is None else alpha\n"
+        "    q[action] += step * (reward - q[action])\n"
         "    return q, n\n",
-        ("test_incremental_update",),
-        "divides by n + 1 after incrementing n (off by one)",
+        ("test_update_estimate",),
+        "sample-average step 1 / (n + 1) after incrementing n (off by one)",
     ),
     Wrong(
-        "inc-no-increment",
-        "incremental_update",
-        "def incremental_update(q, n, action, reward):\n"
+        "update-no-increment",
+        "update_estimate",
+        "def update_estimate(q, n, action, reward, alpha=None):\n"
         "    q = np.array(q, dtype=float)\n"
         "    n = np.array(n)\n"
-        "    q[action] += (reward - q[action]) / (n[action] + 1)\n"
+        "    step = 1.0 / (n[action] + 1) if alpha is None else alpha\n"
+        "    q[action] += step * (reward - q[action])\n"
         "    return q, n\n",
-        ("test_incremental_update",),
+        ("test_update_estimate",),
         "forgets to increment the count n",
     ),
     Wrong(
-        "inc-in-place",
-        "incremental_update",
-        "def incremental_update(q, n, action, reward):\n"
+        "update-in-place",
+        "update_estimate",
+        "def update_estimate(q, n, action, reward, alpha=None):\n"
         "    n[action] += 1\n"
-        "    q[action] += (reward - q[action]) / n[action]\n"
+        "    step = 1.0 / n[action] if alpha is None else alpha\n"
+        "    q[action] += step * (reward - q[action])\n"
         "    return q, n\n",
-        ("test_incremental_update",),
+        ("test_update_estimate",),
         "modifies the caller's arrays instead of returning new ones",
     ),
     Wrong(
-        "const-alpha-times-reward",
-        "constant_step_update",
-        "def constant_step_update(q, action, reward, alpha):\n"
+        "update-alpha-times-reward",
+        "update_estimate",
+        "def update_estimate(q, n, action, reward, alpha=None):\n"
         "    q = np.array(q, dtype=float)\n"
-        "    q[action] += alpha * reward\n"
-        "    return q\n",
-        ("test_constant_step_update",),
-        "adds alpha * R instead of alpha * (R - Q)",
+        "    n = np.array(n)\n"
+        "    n[action] += 1\n"
+        "    if alpha is None:\n"
+        "        q[action] += (reward - q[action]) / n[action]\n"
+        "    else:\n"
+        "        q[action] += alpha * reward\n"
+        "    return q, n\n",
+        ("test_update_estimate",),
+        "constant step adds alpha * R instead of alpha * (R - Q)",
+    ),
+    Wrong(
+        "update-ignores-alpha",
+        "update_estimate",
+        "def update_estimate(q, n, action, reward, alpha=None):\n"
+        "    q = np.array(q, dtype=float)\n"
+        "    n = np.array(n)\n"
+        "    n[action] += 1\n"
+        "    q[action] += (reward - q[action]) / n[action]\n"
+        "    return q, n\n",
+        ("test_update_estimate",),
+        "always uses the sample-average step 1 / N, ignoring a given alpha",
+    ),
+    Wrong(
+        "update-const-no-increment",
+        "update_estimate",
+        "def update_estimate(q, n, action, reward, alpha=None):\n"
+        "    q = np.array(q, dtype=float)\n"
+        "    n = np.array(n)\n"
+        "    if alpha is None:\n"
+        "        n[action] += 1\n"
+        "        q[action] += (reward - q[action]) / n[action]\n"
+        "    else:\n"
+        "        q[action] += alpha * (reward - q[action])\n"
+        "    return q, n\n",
+        ("test_update_estimate",),
+        "increments the count only for sample averages, not with a constant step size",
     ),
     Wrong(
         "ucb-no-sqrt",
