@@ -70,8 +70,6 @@ _CLIFF_SHAPE = (4, 12)
 _CLIFF_START, _CLIFF_GOAL = 36, 47
 # The order of matplotlib's default cycle, which plot_learning_curves uses.
 _COLOURS = {"SARSA": "tab:blue", "Q-learning": "tab:orange", "Expected SARSA": "tab:green"}
-# Episodes averaged for the "late online return" of the gap panel: the second half of 500.
-_LATE = 250
 
 
 # --------------------------------------------------------------------------------------------
@@ -210,12 +208,14 @@ def plot_cliff_paths(
     return ax
 
 
-def cliff_figure(epsilon: float, *, n_runs: int = 5, smooth: int = 10) -> Figure:
+def cliff_figure(
+    epsilon: float, *, n_runs: int = 5, n_episodes: int = 500, smooth: int = 10
+) -> Figure:
     r"""Slider figure: SARSA against Q-learning on the cliff for one ε.
 
     Left, the online sum of rewards per episode (mean of ``n_runs`` runs, moving average of
     ``smooth`` episodes; Sutton & Barto, Example 6.6). Middle, the greedy paths learned by each
-    run. Right, the mean online return over episodes 251–500 for every ε of
+    run. Right, the mean online return over the second half of the episodes for every ε of
     :data:`CLIFF_EPSILONS`, the chosen one marked: the gap between the methods.
 
     Parameters
@@ -223,6 +223,8 @@ def cliff_figure(epsilon: float, *, n_runs: int = 5, smooth: int = 10) -> Figure
     epsilon : float
         One of :data:`CLIFF_EPSILONS`.
     n_runs : int
+        Runs per ε and method (cached by :func:`cliff_run`).
+    n_episodes : int
     smooth : int
 
     Returns
@@ -231,7 +233,7 @@ def cliff_figure(epsilon: float, *, n_runs: int = 5, smooth: int = 10) -> Figure
     """
     if not any(np.isclose(epsilon, e) for e in CLIFF_EPSILONS):
         raise ValueError(f"epsilon must be one of {CLIFF_EPSILONS}, got {epsilon}")
-    studies = {e: cliff_study(e, n_runs) for e in CLIFF_EPSILONS}
+    studies = {e: cliff_study(e, n_runs, n_episodes=n_episodes) for e in CLIFF_EPSILONS}
     data = studies[min(CLIFF_EPSILONS, key=lambda e: abs(e - epsilon))]
     fig, (ax_c, ax_p, ax_g) = plt.subplots(
         1, 3, figsize=(14.0, 3.6), layout="constrained", gridspec_kw={"width_ratios": [1, 1.5, 1]}
@@ -248,19 +250,22 @@ def cliff_figure(epsilon: float, *, n_runs: int = 5, smooth: int = 10) -> Figure
     ax_c.legend(frameon=False, fontsize=8, loc="lower right")
 
     plot_cliff_paths(
-        {m: d["paths"] for m, d in data.items()}, ax=ax_p, title="greedy paths after 500 episodes"
+        {m: d["paths"] for m, d in data.items()},
+        ax=ax_p,
+        title=f"greedy paths after {n_episodes} episodes",
     )
 
     eps = np.array(CLIFF_EPSILONS)
+    late_n = max(n_episodes // 2, 1)
     for method in data:
-        late = [studies[e][method]["returns"][:, -_LATE:].mean() for e in CLIFF_EPSILONS]
+        late = [studies[e][method]["returns"][:, -late_n:].mean() for e in CLIFF_EPSILONS]
         ax_g.plot(eps, late, "o-", color=_COLOURS[method], ms=4, label=method)
         i = int(np.argmin(np.abs(eps - epsilon)))
         ax_g.plot(eps[i], late[i], "o", ms=10, mfc="none", mec="black")
     ax_g.axhline(-13, color="0.5", ls=":", lw=1)
     ax_g.text(0.3, -14, "optimal path: −13", ha="right", va="top", fontsize=8, color="0.4")
     ax_g.set_xlabel("ε")
-    ax_g.set_ylabel("mean online return, episodes 251–500")
+    ax_g.set_ylabel(f"mean online return, episodes {n_episodes - late_n + 1}–{n_episodes}")
     ax_g.set_title("the gap grows with ε", fontsize=10)
     ax_g.legend(frameon=False, fontsize=8, loc="lower left")
     return fig
