@@ -183,9 +183,7 @@ def bench_chapters() -> dict:
         nb = jupytext.read(chapter)
         with tempfile.NamedTemporaryFile(suffix=".jsonl", delete=False) as handle:
             timings = Path(handle.name)
-        os.environ.update(
-            RLCOURSE_STATIC_WIDGETS="1", RLCOURSE_WIDGET_TIMINGS=str(timings)
-        )
+        os.environ.update(RLCOURSE_STATIC_WIDGETS="1", RLCOURSE_WIDGET_TIMINGS=str(timings))
         client = NotebookClient(
             nb, timeout=600, resources={"metadata": {"path": str(chapter.parent)}}
         )

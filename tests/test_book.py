@@ -32,7 +32,7 @@ def test_chapters_are_executed_and_have_figures(built_book: Path) -> None:
     assert len(chapters) >= 2
     for page in chapters:
         text = (built_book / f"{page}.html").read_text(encoding="utf-8")
-        assert "cell_output" in text, f"{page} shows no executed output"
+        assert 'class="cell_output' in text, f"{page} shows no executed output"
         assert "<img" in text, f"{page} has no figure"
         assert "Traceback" not in text, f"{page} shows a traceback"
 
@@ -44,7 +44,7 @@ def test_exercise_pages_show_the_release_unexecuted(built_book: Path) -> None:
         text = (built_book / f"{page}.html").read_text(encoding="utf-8")
         assert "YOUR CODE HERE" in text
         assert "BEGIN SOLUTION" not in text and "HIDDEN TESTS" not in text
-        assert "cell_output" not in text, f"{page} must not be executed"
+        assert 'class="cell_output' not in text, f"{page} must not be executed"
 
 
 def test_each_chapter_links_its_exercise(built_book: Path) -> None:

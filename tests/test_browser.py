@@ -83,7 +83,7 @@ def test_page_loads_offline_with_math_and_figures(page, site, name) -> None:
     response = page.goto(f"{site}/{name}.html", wait_until="networkidle")
     assert response is not None and response.status == 200
     if page.locator(".math").count():
-        page.wait_for_selector("mjx-container", timeout=20_000)
+        page.wait_for_selector("mjx-container", state="attached", timeout=20_000)
         assert page.locator("mjx-container").count() >= page.locator(".math").count() // 2
         assert page.locator("mjx-merror").count() == 0, "MathJax reported a TeX error"
     broken = page.evaluate(
