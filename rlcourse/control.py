@@ -355,7 +355,7 @@ def _train(
     temperature: float | None,
     lam: float = 0.0,
     trace: str = "accumulating",
-    q_init: float = 0.0,
+    q_init: float | np.ndarray = 0.0,
     max_steps: int | None,
     fast: bool,
     seed: SeedLike,
@@ -365,7 +365,9 @@ def _train(
     rng = as_generator(seed)
     env_seed = int(rng.integers(2**31))
     stepper = _Stepper(env, fast=fast, max_steps=max_steps, rng=rng)
-    Q = np.full((stepper.n_states, stepper.n_actions), float(q_init))
+    shape = (stepper.n_states, stepper.n_actions)
+    # An array continues from earlier learning; it is copied, never changed in place.
+    Q = np.array(np.broadcast_to(np.asarray(q_init, dtype=float), shape))
     e = np.zeros_like(Q) if kind in ("sarsa_lambda", "q_lambda") else None
     select, probs = _behaviour(stepper.n_actions, epsilon, temperature, rng)
     step_fn = sarsa_lambda_step if kind == "sarsa_lambda" else watkins_q_lambda_step
@@ -417,8 +419,9 @@ _COMMON_PARAMS = r"""
         Exploration probability of the ε-greedy behaviour (random tie-breaking).
     temperature : float, optional
         If given, act with softmax (Boltzmann) probabilities at this temperature instead.
-    q_init : float
-        Initial action values (optimism encourages exploration).
+    q_init : float or array_like, shape (S, A)
+        Initial action values: a number (optimism encourages exploration) or a table to
+        continue learning from (copied, not modified).
     max_steps : int, optional
         Truncate episodes after this many steps; default ``env.spec.max_episode_steps``.
     fast : bool
@@ -441,7 +444,7 @@ def sarsa(
     gamma: float = 1.0,
     epsilon: float = 0.1,
     temperature: float | None = None,
-    q_init: float = 0.0,
+    q_init: float | np.ndarray = 0.0,
     max_steps: int | None = None,
     fast: bool = True,
     seed: SeedLike = None,
@@ -485,7 +488,7 @@ def q_learning(
     gamma: float = 1.0,
     epsilon: float = 0.1,
     temperature: float | None = None,
-    q_init: float = 0.0,
+    q_init: float | np.ndarray = 0.0,
     max_steps: int | None = None,
     fast: bool = True,
     seed: SeedLike = None,
@@ -529,7 +532,7 @@ def expected_sarsa(
     gamma: float = 1.0,
     epsilon: float = 0.1,
     temperature: float | None = None,
-    q_init: float = 0.0,
+    q_init: float | np.ndarray = 0.0,
     max_steps: int | None = None,
     fast: bool = True,
     seed: SeedLike = None,
@@ -565,9 +568,9 @@ expected_sarsa.__doc__ = (
 
 
 _LAMBDA_PARAMS = _COMMON_PARAMS.replace(
-    "    q_init : float",
+    "    q_init : float or array_like",
     "    lam : float\n        Trace decay λ in [0, 1].\n"
-    '    trace : {"accumulating", "replacing"}\n    q_init : float',
+    '    trace : {"accumulating", "replacing"}\n    q_init : float or array_like',
 )
 
 
@@ -581,7 +584,7 @@ def sarsa_lambda(
     epsilon: float = 0.1,
     temperature: float | None = None,
     trace: str = "accumulating",
-    q_init: float = 0.0,
+    q_init: float | np.ndarray = 0.0,
     max_steps: int | None = None,
     fast: bool = True,
     seed: SeedLike = None,
@@ -625,7 +628,7 @@ def watkins_q_lambda(
     epsilon: float = 0.1,
     temperature: float | None = None,
     trace: str = "accumulating",
-    q_init: float = 0.0,
+    q_init: float | np.ndarray = 0.0,
     max_steps: int | None = None,
     fast: bool = True,
     seed: SeedLike = None,

@@ -82,6 +82,7 @@ class TabularMDP:
         self._P: np.ndarray | None = P
         self._next_state: np.ndarray | None = None
         self._cdf: np.ndarray | None = None
+        self._sure_next: np.ndarray | None = None
         self._setup(R, gamma, terminal, P.shape[0], P.shape[1])
 
     def _setup(
@@ -325,8 +326,16 @@ class TabularMDP:
                 # Rounding can leave the last entry a hair below 1; u < 1 must always land.
                 cdf[..., -1] = 1.0
                 self._cdf = cdf
+                # Pairs with one sure outcome (all of Taxi's) skip the O(S) search below.
+                self._sure_next = np.where(
+                    self._P.max(axis=2) >= 1.0 - 1e-12, self._P.argmax(axis=2), -1
+                )
             u = as_generator(rng).random(state.shape)
-            out = np.sum(self._cdf[state, action] <= u[..., None], axis=-1)
+            out = np.array(self._sure_next[state, action])
+            unsure = out < 0
+            if np.any(unsure):
+                rows = self._cdf[state[unsure], action[unsure]]
+                out[unsure] = np.sum(rows <= u[unsure][..., None], axis=-1)
         return int(out) if out.ndim == 0 else out
 
     def __repr__(self) -> str:

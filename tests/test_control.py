@@ -288,3 +288,14 @@ def test_rejects_non_discrete_spaces() -> None:
         C.q_learning(env, 1)
     with pytest.raises(ValueError, match="epsilon"):
         C.sarsa(Room(3), 1, epsilon=2.0)
+
+
+def test_learning_continues_from_a_q_table() -> None:
+    """q_init may be an (S, A) table: training continues from it and it is not modified."""
+    env = gymnasium.make("CliffWalking-v1")
+    Q1, _ = C.q_learning(env, 50, alpha=0.5, epsilon=0.1, seed=0)
+    start = Q1.copy()
+    Q2, stats = C.q_learning(env, 50, alpha=0.5, epsilon=0.1, q_init=Q1, seed=1)
+    np.testing.assert_array_equal(Q1, start)
+    assert not np.array_equal(Q2, Q1)
+    assert np.mean(stats.returns[-10:]) > -100, "a warm start does not relearn from scratch"

@@ -1,0 +1,134 @@
+"""nbgrader preprocessors that keep one bad submission from costing more than its own points.
+
+- :class:`BoundedExecute` bounds a whole notebook, not only each cell (nbgrader's timeout is
+  per cell, so a notebook of many slow cells could run for ever).
+- :class:`StderrNotCounted` keeps a warning from zeroing a test cell that passed: nbgrader
+  scores any test cell that wrote to stderr as 0 (FIELD-NOTES), yet a correct function that
+  happens to warn deserves its points. The text is kept, moved to stdout with a label.
+- :class:`HideHiddenTests` strips hidden-test source and the tracebacks that would quote it
+  from the feedback a student receives (nbgrader issues #917 and #1363).
+- :class:`GradingNotes` puts the reasons found while grading (a repaired cell, a timeout, a
+  warning) at the top of the feedback.
+"""
+
+from __future__ import annotations
+
+import re
+import time
+from typing import Any
+
+from nbconvert.exporters.exporter import ResourcesDict
+from nbformat.notebooknode import NotebookNode
+from nbformat.v4 import new_markdown_cell
+from nbgrader import utils
+from nbgrader.preprocessors import Execute, NbGraderPreprocessor
+from traitlets import Dict, Integer, List, Unicode
+
+STDERR_LABEL = "[stderr, not counted against this test]\n"
+HIDDEN_RE = re.compile(r"[ \t]*### BEGIN HIDDEN TESTS.*?### END HIDDEN TESTS[ \t]*\n?", re.S)
+HIDDEN_PLACEHOLDER = "# (hidden tests ran here)\n"
+ANSI_RE = re.compile(r"\x1b\[[0-9;]*m")
+
+
+class BoundedExecute(Execute):
+    """nbgrader's :class:`~nbgrader.preprocessors.Execute` with a budget for the whole notebook.
+
+    Each cell gets ``min(timeout, time left)`` seconds; once the budget is spent every further
+    cell times out at once (it is interrupted and marked as an error), so a notebook never runs
+    much past ``notebook_timeout`` even when its kernel ignores interrupts.
+    """
+
+    notebook_timeout = Integer(
+        180, help="Seconds the whole notebook may run; later cells then fail at once."
+    ).tag(config=True)
+
+    extra_arguments = List(
+        ["--HistoryManager.hist_file=:memory:", "--IPKernelApp.log_level=ERROR"],
+        help="Kernel arguments: no history file, and no start-up chatter on stderr.",
+    ).tag(config=True)
+
+    _deadline: float | None = None
+
+    def preprocess(self, nb: NotebookNode, resources: Any = None, km: Any = None) -> Any:
+        self._deadline = time.monotonic() + self.notebook_timeout
+        try:
+            return super().preprocess(nb, resources, km=km)
+        finally:
+            self._deadline = None
+
+    def _get_timeout(self, cell: NotebookNode | None) -> int | None:
+        base = super()._get_timeout(cell)
+        if self._deadline is None:
+            return base
+        left = max(1, int(self._deadline - time.monotonic()))
+        return left if base is None else min(base, left)
+
+
+class StderrNotCounted(NbGraderPreprocessor):
+    """Relabel a test cell's stderr output as stdout so that nbgrader scores the assertions.
+
+    ``notes`` collects, per grade id, the first line of what was written, for the summary.
+    """
+
+    def preprocess(
+        self, nb: NotebookNode, resources: ResourcesDict
+    ) -> tuple[NotebookNode, ResourcesDict]:
+        resources.setdefault("rlcourse_stderr", {})
+        return super().preprocess(nb, resources)
+
+    def preprocess_cell(
+        self, cell: NotebookNode, resources: ResourcesDict, cell_index: int
+    ) -> tuple[NotebookNode, ResourcesDict]:
+        if cell.cell_type != "code" or not utils.is_grade(cell):
+            return cell, resources
+        for output in cell.outputs:
+            if output.output_type == "stream" and output.name == "stderr":
+                first = next((ln for ln in output.text.splitlines() if ln.strip()), "")
+                resources["rlcourse_stderr"].setdefault(
+                    cell.metadata.nbgrader["grade_id"], first.strip()
+                )
+                output.name = "stdout"
+                output.text = STDERR_LABEL + output.text
+        return cell, resources
+
+
+def strip_hidden_tests(source: str) -> str:
+    """Replace every hidden-test region of ``source`` with a one-line placeholder."""
+    return HIDDEN_RE.sub(HIDDEN_PLACEHOLDER, source)
+
+
+class HideHiddenTests(NbGraderPreprocessor):
+    """Remove hidden-test source, and tracebacks that quote it, from feedback."""
+
+    def preprocess_cell(
+        self, cell: NotebookNode, resources: ResourcesDict, cell_index: int
+    ) -> tuple[NotebookNode, ResourcesDict]:
+        if cell.cell_type != "code" or "### BEGIN HIDDEN TESTS" not in cell.source:
+            return cell, resources
+        cell.source = strip_hidden_tests(cell.source)
+        for output in cell.outputs:
+            if output.output_type == "error":
+                # The last traceback frame shows the failing line, which may be hidden code;
+                # the assertion message alone says what was wrong.
+                output.traceback = [f"{output.ename}: {ANSI_RE.sub('', output.evalue)}"]
+        return cell, resources
+
+
+class GradingNotes(NbGraderPreprocessor):
+    """Insert a markdown cell listing the grading notes for this student at the top."""
+
+    notes = Dict({}, help="student id -> list of notes found while grading this submission").tag(
+        config=True
+    )
+    heading = Unicode("Notes from the grader").tag(config=True)
+    footer = List([]).tag(config=True)
+
+    def preprocess(
+        self, nb: NotebookNode, resources: ResourcesDict
+    ) -> tuple[NotebookNode, ResourcesDict]:
+        student = resources.get("nbgrader", {}).get("student")
+        notes = self.notes.get(student, [])
+        if notes:
+            body = "\n".join(f"- {note}" for note in notes)
+            nb.cells.insert(0, new_markdown_cell(f"**{self.heading}**\n\n{body}"))
+        return nb, resources
