@@ -41,7 +41,8 @@ exercises: $(STAMP)
 	$(BIN)/rlcourse release
 
 bench: $(STAMP)
-	$(BIN)/python benchmarks/run.py
+	$(BIN)/python -m pip install --quiet -e '.[bench]'
+	PATH="$(CURDIR)/$(BIN):$$PATH" $(BIN)/python benchmarks/run.py
 
 lint: $(STAMP)
 	$(BIN)/ruff check rlcourse tests benchmarks tools

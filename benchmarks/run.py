@@ -168,9 +168,28 @@ def bench_grading() -> dict:
         )
         out["nbgrader_autograde_10_s"] = time.perf_counter() - t0
         out["nbgrader_ok"] = proc.returncode == 0
-        out["ratio_nbgrader_over_rlcourse_10"] = (
-            out["nbgrader_autograde_10_s"] / out["rlcourse_grade_10_s"]
+        # rlcourse grade also writes feedback; so does this, to compare like with like.
+        t0 = time.perf_counter()
+        proc = subprocess.run(
+            [
+                str(BIN / "nbgrader"),
+                "generate_feedback",
+                "ex01-mdp",
+                f"--CourseDirectory.root={ROOT}",
+                f"--CourseDirectory.autograded_directory={tmp / 'nb-autograded'}",
+                f"--CourseDirectory.feedback_directory={tmp / 'nb-feedback'}",
+                f"--CourseDirectory.db_url=sqlite:///{state / 'gradebook.db'}",
+                "--force",
+            ],
+            env=_env(),
+            capture_output=True,
+            text=True,
+            cwd=ROOT,
         )
+        out["nbgrader_feedback_10_s"] = time.perf_counter() - t0
+        out["nbgrader_feedback_ok"] = proc.returncode == 0
+        both = out["nbgrader_autograde_10_s"] + out["nbgrader_feedback_10_s"]
+        out["ratio_nbgrader_over_rlcourse_10"] = both / out["rlcourse_grade_10_s"]
     return out
 
 

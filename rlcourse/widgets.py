@@ -111,7 +111,8 @@ def _record_timing(fn: Callable[..., Any], kwargs: dict[str, Any], seconds: floa
     path = os.environ.get(TIMINGS_ENV)
     if not path:
         return
-    name = f"{getattr(fn, '__module__', '?')}.{getattr(fn, '__qualname__', repr(fn))}"
+    base = getattr(fn, "func", fn)  # a functools.partial names its function
+    name = f"{getattr(base, '__module__', '?')}.{getattr(base, '__qualname__', '?')}"
     record = {"figure": name, "params": {k: repr(v) for k, v in kwargs.items()}, "s": seconds}
     with open(path, "a", encoding="utf-8") as handle:
         handle.write(json.dumps(record) + "\n")
