@@ -4,7 +4,6 @@ PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
-BOOK_FLAGS := -W -n --keep-going
 
 .PHONY: install book serve test exercises bench lint clean chromium
 
@@ -21,8 +20,7 @@ book/_vendor/.done: tools/vendor_assets.py | $(STAMP)
 	touch $@
 
 book: $(STAMP) book/_vendor/.done
-	RLCOURSE_STATIC_WIDGETS=1 PATH="$(CURDIR)/$(BIN):$$PATH" \
-		$(BIN)/jupyter-book build book $(BOOK_FLAGS)
+	$(BIN)/python tools/build_book.py
 
 serve: book
 	@echo "serving http://127.0.0.1:8000/ (Ctrl-C stops)"

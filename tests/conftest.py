@@ -36,14 +36,6 @@ def tool_env(**extra: str) -> dict[str, str]:
     return env
 
 
-def book_env() -> dict[str, str]:
-    """The book build's environment: static sliders, and the kernel's own inline matplotlib
-    backend (an MPLBACKEND inherited from the tests would silently drop plt.show() figures)."""
-    env = tool_env(RLCOURSE_STATIC_WIDGETS="1")
-    env.pop("MPLBACKEND", None)
-    return env
-
-
 @pytest.fixture(scope="session")
 def root() -> Path:
     return ROOT
@@ -51,14 +43,12 @@ def root() -> Path:
 
 @pytest.fixture(scope="session")
 def built_book() -> Path:
-    """Build the book as ``make book`` does (strict, executed, static sliders) and return the
-    HTML folder. Execution is cached, so after ``make book`` this takes seconds."""
-    vendor = ROOT / "book" / "_vendor"
-    if not (vendor / "mathjax" / "tex-mml-chtml.js").is_file():
-        subprocess.run([sys.executable, str(ROOT / "tools" / "vendor_assets.py")], check=True)
+    """Build the book as ``make book`` does (tools/build_book.py: strict, executed, static
+    sliders) and return the HTML folder. Execution is cached: after ``make book`` this takes
+    seconds."""
     proc = subprocess.run(
-        [str(BIN / "jupyter-book"), "build", str(ROOT / "book"), "-W", "-n", "--keep-going"],
-        env=book_env(),
+        [sys.executable, str(ROOT / "tools" / "build_book.py")],
+        env=tool_env(),
         capture_output=True,
         text=True,
     )
