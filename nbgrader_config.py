@@ -10,6 +10,8 @@ from pathlib import Path
 c = get_config()  # noqa: F821 -- injected by nbgrader when it loads this file
 
 _root = Path(__file__).resolve().parent
+# SQLite cannot create the gradebook in a folder that does not exist yet.
+(_root / "grading").mkdir(exist_ok=True)
 c.CourseDirectory.root = str(_root)
 c.CourseDirectory.course_id = "rlcourse"
 c.CourseDirectory.source_directory = "solutions"
