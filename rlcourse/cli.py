@@ -33,17 +33,17 @@ def _check(args: argparse.Namespace) -> int:
         Path(args.notebook), cell_timeout=args.timeout, notebook_timeout=args.notebook_timeout
     )
     rows = [
-        [r.grade_id, f"{r.points:g}/{r.max_points:g}", "pass" if not r.message else r.message]
+        [r.grade_id, f"{r.score:g}/{r.max_score:g}", "pass" if not r.message else r.message]
         for r in results
     ]
     print(f"{assignment}: {args.notebook}")
     print(_table(rows, ["test", "points", "result"]))
-    total = sum(r.points for r in results)
-    possible = sum(r.max_points for r in results)
+    total = sum(r.score for r in results)
+    possible = sum(r.max_score for r in results)
     print(f"\ntotal: {total:g}/{possible:g} (visible tests only; hidden tests run at grading)")
     for note in notes:
         print(f"note: {note}")
-    return 0 if results and all(r.points == r.max_points for r in results) else 1
+    return 0 if results and all(r.score == r.max_score for r in results) else 1
 
 
 def _submit(args: argparse.Namespace) -> int:

@@ -6,12 +6,16 @@ import os
 import shutil
 import subprocess
 import sys
+import warnings
+from collections.abc import Iterator
 from pathlib import Path
 
 import matplotlib
 import pytest
 
 matplotlib.use("Agg")
+
+import matplotlib.pyplot as plt  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 BIN = Path(sys.executable).parent
@@ -34,6 +38,18 @@ def tool_env(**extra: str) -> dict[str, str]:
     env = dict(os.environ, **extra)
     env["PATH"] = f"{BIN}{os.pathsep}{env.get('PATH', '')}"
     return env
+
+
+@pytest.fixture
+def strict_figures() -> Iterator[None]:
+    """Turn warnings into errors (nbgrader zeroes a test cell that writes to stderr, and a
+    chapter's warnings show on the page) and close the figures a test left open."""
+    before = set(plt.get_fignums())
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        yield
+    for num in set(plt.get_fignums()) - before:
+        plt.close(num)
 
 
 @pytest.fixture(scope="session")

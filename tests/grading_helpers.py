@@ -27,9 +27,13 @@ def cell(nb: NotebookNode, grade_id: str) -> NotebookNode:
     return hits[0]
 
 
-def write_submission(folder: Path, assignment: str, student: str, nb: NotebookNode) -> Path:
+def write_submission(
+    folder: Path, assignment: str, student: str, nb: NotebookNode, *, claims: str | None = None
+) -> Path:
+    """Write ``nb`` as ``student``'s hand-in for ``assignment``; ``claims`` puts another
+    assignment's name in its metadata (a notebook of the wrong exercise)."""
     nb = copy.deepcopy(nb)
-    nb.metadata["rlcourse"] = {"assignment": assignment, "student": student}
+    nb.metadata["rlcourse"] = {"assignment": claims or assignment, "student": student}
     path = folder / f"{assignment}--{student}.ipynb"
     nbformat.write(nb, path)
     return path

@@ -3,13 +3,11 @@
 from __future__ import annotations
 
 import io
-import warnings
 
 import matplotlib
 
 matplotlib.use("Agg")
 
-import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
@@ -21,14 +19,7 @@ from rlcourse.figures import control as figs  # noqa: E402
 SHORT = 60
 
 
-@pytest.fixture(autouse=True)
-def no_warnings_and_close_figures():
-    before = set(plt.get_fignums())
-    with warnings.catch_warnings():
-        warnings.simplefilter("error")
-        yield
-    for num in set(plt.get_fignums()) - before:
-        plt.close(num)
+pytestmark = pytest.mark.usefixtures("strict_figures")
 
 
 def test_q_learning_finds_the_optimal_cliff_path() -> None:

@@ -2,14 +2,11 @@
 
 from __future__ import annotations
 
-import warnings
-
 import matplotlib
 
 matplotlib.use("Agg")
 
 import gymnasium  # noqa: E402
-import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
@@ -19,13 +16,7 @@ from rlcourse.envs.gridworld import GridWorld  # noqa: E402
 from rlcourse.figures import dp  # noqa: E402
 from rlcourse.mdp import TabularMDP  # noqa: E402
 
-
-@pytest.fixture(autouse=True)
-def _no_warnings_and_close():
-    with warnings.catch_warnings():
-        warnings.simplefilter("error")
-        yield
-    plt.close("all")
+pytestmark = pytest.mark.usefixtures("strict_figures")
 
 
 @pytest.fixture(scope="module")

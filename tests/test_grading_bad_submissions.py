@@ -71,9 +71,7 @@ def _damaged() -> dict[str, object]:
     )
     subs["ivan"] = stubborn
 
-    other = solution(A)
-    other.metadata["rlcourse"] = {"assignment": "ex99-other"}
-    subs["judy"] = other
+    subs["judy"] = solution(A)  # handed in under another assignment
     subs["carol"] = "this is not a notebook {"
     return subs
 
@@ -87,13 +85,8 @@ def graded(tmp_path_factory):
             path = folder / f"{A}--{student}.ipynb"
             path.write_text(nb)
         else:
-            path = write_submission(folder, A, student, nb)
-            if student == "judy":  # keep the other assignment's name in its metadata
-                import nbformat
-
-                raw = nbformat.read(path, 4)
-                raw.metadata["rlcourse"]["assignment"] = "ex99-other"
-                nbformat.write(raw, path)
+            claims = "ex99-other" if student == "judy" else None
+            path = write_submission(folder, A, student, nb, claims=claims)
         files.append(path)
     out = tmp_path_factory.mktemp("grading")
     results, problems = grade(ROOT, A, files, out, cell_timeout=4, notebook_timeout=20)
@@ -142,7 +135,6 @@ def test_kernel_that_ignores_interrupts_is_bounded(graded) -> None:
     ivan = by["ivan"]
     assert ivan.score < ivan.max_score
     assert ivan.notes, "the reason is shown"
-    print(ivan.score, ivan.notes)
 
 
 def test_good_feedback_has_scores_and_no_notes(graded) -> None:

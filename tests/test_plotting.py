@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import io
-import warnings
 
 import matplotlib
 
@@ -32,14 +31,7 @@ def render(ax) -> None:
     ax.figure.savefig(io.BytesIO(), format="png")
 
 
-@pytest.fixture(autouse=True)
-def no_warnings_and_close_figures():
-    before = set(plt.get_fignums())
-    with warnings.catch_warnings():
-        warnings.simplefilter("error")
-        yield
-    for num in set(plt.get_fignums()) - before:
-        plt.close(num)
+pytestmark = pytest.mark.usefixtures("strict_figures")
 
 
 def test_gridworld_example_3_5_with_values_and_policy() -> None:

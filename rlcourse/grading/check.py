@@ -11,6 +11,7 @@ from traitlets.config import Config
 
 from rlcourse.grading.course import ensure_tools_on_path, find_root
 from rlcourse.grading.notebooks import (
+    read_notebook,
     release_notebook,
     repair,
     require_assignment_notebook,
@@ -21,11 +22,11 @@ from rlcourse.grading.preprocessors import BoundedExecute, StderrNotCounted
 
 @dataclass
 class CellResult:
-    """One test cell's outcome."""
+    """One test cell's outcome (``rlcourse check`` and ``rlcourse grade`` alike)."""
 
     grade_id: str
-    points: float
-    max_points: float
+    score: float
+    max_score: float
     message: str = ""
 
 
@@ -66,8 +67,6 @@ def run_check(
     Returns the assignment name, one result per test cell, and notes (repaired cells,
     warnings written by test cells).
     """
-    from rlcourse.grading.notebooks import read_notebook
-
     ensure_tools_on_path()
     root = find_root(path.parent)
     nb = read_notebook(path)

@@ -31,7 +31,7 @@ from nbgrader.preprocessors import (
     SaveAutoGrades,
 )
 
-from rlcourse.grading.check import first_failure
+from rlcourse.grading.check import CellResult, first_failure
 from rlcourse.grading.course import ensure_tools_on_path, nbgrader_config, require_assignment
 from rlcourse.grading.errors import UserError
 from rlcourse.grading.notebooks import (
@@ -54,16 +54,6 @@ from rlcourse.grading.submit import student_from_filename, valid_student_id
 
 
 @dataclass
-class CellGrade:
-    """One test cell of one student."""
-
-    grade_id: str
-    score: float
-    max_score: float
-    message: str = ""
-
-
-@dataclass
 class StudentResult:
     """One student's grade, and why it is what it is."""
 
@@ -71,7 +61,7 @@ class StudentResult:
     source: Path
     score: float = 0.0
     max_score: float = 0.0
-    cells: list[CellGrade] = field(default_factory=list)
+    cells: list[CellResult] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
     graded: bool = False
     feedback: Path | None = None
@@ -272,7 +262,7 @@ def grade(
         for cell in test_cells(nb):
             gid = cell.metadata.nbgrader["grade_id"]
             score, max_score = scores.get(gid, (0.0, float(cell.metadata.nbgrader["points"])))
-            result.cells.append(CellGrade(gid, score, max_score, first_failure(cell)))
+            result.cells.append(CellResult(gid, score, max_score, first_failure(cell)))
             if any(
                 o.output_type == "stream" and o.text.startswith(STDERR_LABEL)
                 for o in cell.get("outputs", [])
