@@ -41,6 +41,7 @@ import numpy as np
 from rlcourse.advantages import gae
 from rlcourse.distributions import Categorical, DiagGaussian
 from rlcourse.evaluation import evaluate
+from rlcourse.fast_stepping import fast_vector_env
 from rlcourse.nn import (
     Adam,
     Dense,
@@ -445,7 +446,7 @@ def train(
         raise TypeError(f"unknown hyperparameters: {sorted(unknown)}")
     hp = {**DEFAULTS[algorithm], **hyperparameters, "surrogate_fn": surrogate_fn}
     rng = np.random.default_rng(seed)
-    envs = make_vec_env(env, hp["n_envs"], seed)
+    envs = fast_vector_env(make_vec_env(env, hp["n_envs"], seed))
     space = envs.single_action_space
     continuous = isinstance(space, gym.spaces.Box)
     n_out = int(np.prod(space.shape)) if continuous else int(space.n)

@@ -5,8 +5,10 @@ A DQN on CartPole-v1 spends a large share of its time in gymnasium's checking wr
 :class:`CartPoleStepper` for a plain CartPole-v1 inside harmless wrappers only (the same
 arithmetic on Python floats: the same numbers, several times faster) and
 :class:`GymStepper`, gymnasium's own ``step``, for anything else: a wrapper that may change
-what the agent sees means the environment is stepped as given. :func:`one_blas_thread` keeps
-numpy's small matrix products on one thread while a loop trains.
+what the agent sees means the environment is stepped as given. :func:`fast_vector_env` does the
+same for gymnasium's numpy-vectorised CartPole-v1 (the lock-step copies of A2C, PPO and
+REINFORCE), :class:`CartPoleVectorStepper`. :func:`one_blas_thread` keeps numpy's small matrix
+products on one thread while a loop trains.
 """
 
 from __future__ import annotations
@@ -20,11 +22,18 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-from gymnasium.envs.classic_control.cartpole import CartPoleEnv
+from gymnasium.envs.classic_control.cartpole import CartPoleEnv, CartPoleVectorEnv
 
 from rlcourse.stepping import HARMLESS_WRAPPERS, wrappers_of
 
-__all__ = ["CartPoleStepper", "GymStepper", "fast_stepper", "one_blas_thread"]
+__all__ = [
+    "CartPoleStepper",
+    "CartPoleVectorStepper",
+    "GymStepper",
+    "fast_stepper",
+    "fast_vector_env",
+    "one_blas_thread",
+]
 
 
 @contextmanager
@@ -141,3 +150,68 @@ def fast_stepper(env: gym.Env) -> GymStepper:
             limit = min(limit, wrapped._max_episode_steps)
         wrapped = wrapped.env
     return CartPoleStepper(env, limit)
+
+
+class CartPoleVectorStepper(gym.vector.VectorWrapper):
+    """gymnasium's numpy CartPole-v1 vector environment stepped without its action check.
+
+    ``CartPoleVectorEnv.step`` spends most of its time checking that the actions lie in the
+    action space and building small arrays; on the eight copies of A2C and PPO that is several
+    times the physics. This ``step`` is that method's arithmetic on the environment's own
+    float64 state arrays, every number from the same floating-point operations in the same
+    order (fewer, larger numpy calls): the same observations, rewards, terminations,
+    truncations and next-step auto-resets (drawn from the environment's own generator), so a
+    seeded run gives the same numbers (``tests/test_actor_critic.py`` checks it against
+    gymnasium step by step). The actions must be valid (0 or 1 per copy): they are not checked.
+    ``reset`` and everything else are the environment's.
+    """
+
+    def step(
+        self, actions: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        e = self.env
+        if e.state is None:
+            raise RuntimeError("reset() before step()")
+        x, x_dot, theta, theta_dot = e.state
+        # sign(action - 1/2) * force_mag for actions 0 and 1, in one look-up
+        force = np.array((-e.force_mag, e.force_mag))[actions]
+        costheta = np.cos(theta)
+        sintheta = np.sin(theta)
+        temp = (force + e.polemass_length * np.square(theta_dot) * sintheta) / e.total_mass
+        thetaacc = (e.gravity * sintheta - costheta * temp) / (
+            e.length * (4.0 / 3.0 - e.masspole * np.square(costheta) / e.total_mass)
+        )
+        xacc = temp - e.polemass_length * thetaacc * costheta / e.total_mass
+        # Euler's four updates (x + tau * x_dot, ...) as one product and one sum
+        state = e.state + e.tau * np.array((x_dot, xacc, theta_dot, thetaacc))
+        e.state = state
+        # |x| > x_max is x < -x_max or x > x_max
+        terminated = (np.abs(state[0]) > e.x_threshold) | (
+            np.abs(state[2]) > e.theta_threshold_radians
+        )
+        e.steps += 1
+        truncated = e.steps >= e.max_episode_steps
+        reward = np.ones(e.num_envs, dtype=np.float32)
+        reset = e.prev_done
+        if reset.any():  # gymnasium draws 0 numbers otherwise: its generator stays the same
+            state[:, reset] = e.np_random.uniform(low=e.low, high=e.high, size=(4, reset.sum()))
+            e.steps[reset] = 0
+            reward[reset] = 0.0
+            terminated[reset] = False
+            truncated[reset] = False
+        e.prev_done = terminated | truncated
+        return state.T.astype(np.float32), reward, terminated, truncated, {}
+
+
+def fast_vector_env(envs: gym.vector.VectorEnv) -> gym.vector.VectorEnv:
+    """How a training loop steps the vector environment ``envs``:
+    :class:`CartPoleVectorStepper` for gymnasium's own plain ``CartPoleVectorEnv`` (Euler
+    integration, a reward of 1 per step, no rendering, no wrapper), ``envs`` itself for
+    anything else."""
+    plain = (
+        type(envs) is CartPoleVectorEnv
+        and envs.kinematics_integrator == "euler"
+        and not envs._sutton_barto_reward
+        and envs.render_mode is None
+    )
+    return CartPoleVectorStepper(envs) if plain else envs

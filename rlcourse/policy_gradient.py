@@ -30,6 +30,7 @@ import numpy as np
 from rlcourse import nn
 from rlcourse.distributions import Categorical, DiagGaussian
 from rlcourse.evaluation import evaluate
+from rlcourse.fast_stepping import fast_vector_env
 from rlcourse.progress import progress_bar
 from rlcourse.rollout import returns_to_go
 from rlcourse.vector_rollouts import make_vec_env
@@ -277,13 +278,14 @@ def make_vector_env(
     env: str | gym.Env | gym.vector.VectorEnv, num_envs: int
 ) -> gym.vector.VectorEnv:
     """``num_envs`` copies of an id (:func:`rlcourse.vector_rollouts.make_vec_env`: numpy
-    CartPole, else a ``SyncVectorEnv``); an ``Env`` instance becomes a vector of one (itself,
-    wrappers included); a ``VectorEnv`` is used as it is."""
+    CartPole, stepped by :func:`rlcourse.fast_stepping.fast_vector_env`, else a
+    ``SyncVectorEnv``); an ``Env`` instance becomes a vector of one (itself, wrappers
+    included); a ``VectorEnv`` is used as it is."""
     if isinstance(env, gym.vector.VectorEnv):
         return env
     if isinstance(env, gym.Env):
         return gym.vector.SyncVectorEnv([lambda: env])
-    return make_vec_env(env, num_envs, seed=0)
+    return fast_vector_env(make_vec_env(env, num_envs, seed=0))
 
 
 def collect_episodes(

@@ -8,6 +8,7 @@ import pytest
 
 from rlcourse.actor_critic import ActorCritic, clipped_surrogate, train, value_loss
 from rlcourse.evaluation import evaluate
+from rlcourse.fast_stepping import CartPoleVectorStepper, fast_vector_env
 from rlcourse.nn import Dense, RMSprop, Sequential, Tanh, numerical_gradient
 from rlcourse.vector_rollouts import VectorRollouts
 
@@ -158,6 +159,40 @@ def test_rollouts_mask_the_reset_step_and_keep_the_final_state() -> None:
     assert not batch["valid"][t + 1, i] and batch["valid"][t + 2, i]
     assert np.all(np.abs(batch["obs"][t + 2, i]) < 0.05)
     assert not np.allclose(batch["obs"][t + 1, i], batch["obs"][t + 2, i])
+
+
+@pytest.mark.parametrize("limit", [500, 10])
+def test_fast_vector_cartpole_steps_as_gymnasium(limit: int) -> None:
+    # Same observations, rewards, flags (dtypes and memory layout included) and next-step
+    # auto-resets from the same generator, through terminations and (limit 10) truncations.
+    def make() -> gym.vector.VectorEnv:
+        return gym.make_vec("CartPole-v1", num_envs=5, vectorization_mode="vector_entry_point",
+                            max_episode_steps=limit)  # fmt: skip
+
+    ours, theirs = fast_vector_env(make()), make()
+    assert isinstance(ours, CartPoleVectorStepper)
+    np.testing.assert_array_equal(ours.reset(seed=7)[0], theirs.reset(seed=7)[0])
+    rng = np.random.default_rng(0)
+    ends = truncations = 0
+    for _ in range(2_000):
+        actions = rng.integers(0, 2, size=5)
+        got, want = ours.step(actions)[:4], theirs.step(actions)[:4]
+        for a, b in zip(got, want, strict=True):
+            assert a.dtype == b.dtype and a.flags.f_contiguous == b.flags.f_contiguous
+            np.testing.assert_array_equal(a, b)
+        ends += int((got[2] | got[3]).sum())
+        truncations += int(got[3].sum())
+    assert ends > 50 and (truncations > 0) == (limit == 10)
+    state = ours.unwrapped.np_random.bit_generator.state
+    assert state == theirs.unwrapped.np_random.bit_generator.state
+
+
+def test_fast_vector_env_leaves_other_environments_alone() -> None:
+    sutton_barto = gym.make_vec("CartPole-v1", num_envs=2, vectorization_mode="vector_entry_point",
+                                sutton_barto_reward=True)  # fmt: skip
+    assert fast_vector_env(sutton_barto) is sutton_barto
+    sync = gym.make_vec("CartPole-v1", num_envs=2, vectorization_mode="sync")
+    assert fast_vector_env(sync) is sync
 
 
 def test_same_seed_same_run() -> None:
