@@ -10,9 +10,11 @@ on the published page, offline.
 Both renderings label each slider with the symbol the book uses for its parameter (λ for
 ``lam``, ε for ``epsilon``, ...; :data:`SYMBOLS`), not the Python keyword. The live rendering
 keeps every picture it has drawn, so moving back to a value is immediate, draws the
-neighbouring values ahead while the kernel is idle, lays out a panel once (its later
-pictures reuse the first one's axes positions) and saves figures that have a layout engine
-without a second "tight" pass.
+other values ahead while the kernel is idle (nearest first), lays out a panel once (its
+later pictures reuse the first one's axes positions, with no layout pass at all) and saves
+figures that have a layout engine without a second "tight" pass. A figure function may also
+attach an update hook (:data:`UPDATE_HOOK`) to its figure: the live rendering then keeps that
+one figure and redraws it in place for other values instead of building a new one.
 """
 
 from __future__ import annotations
@@ -38,6 +40,11 @@ TIMINGS_ENV = "RLCOURSE_WIDGET_TIMINGS"
 MAX_FRAMES = 200
 #: Pictures the live rendering keeps per panel (one per slider position already visited).
 LIVE_CACHE_SIZE = 256
+#: Pictures the live rendering draws ahead of the student, nearest values first.
+PREFETCH_AHEAD = 32
+#: Attribute of a figure holding ``update(**values)``, which redraws that figure in place for
+#: other slider values (see :func:`interactive_figure`).
+UPDATE_HOOK = "slider_update"
 #: The book's symbol for a keyword argument (book/notation.md); other names show as they are.
 SYMBOLS: dict[str, str] = {
     "alpha": "α",
@@ -131,9 +138,10 @@ class FrozenLayout:
 
     Every picture of a slider panel has the same axes; only their contents change. The
     constrained layout of the first picture is kept, and later pictures with as many axes
-    take those positions with their layout engine switched off, which skips the layout
-    pass (about 60% of drawing a chapter figure). Used by the live rendering only; the book's
-    precomputed pictures are each laid out exactly.
+    take those positions with their layout engine removed, which skips the layout pass
+    (about 60% of drawing a chapter figure) and the measuring draw that ``savefig`` makes
+    before saving any figure that has an engine (even a placeholder). Used by the live
+    rendering only; the book's precomputed pictures are each laid out exactly.
     """
 
     def __init__(self) -> None:
@@ -145,7 +153,12 @@ class FrozenLayout:
             return
         if len(fig.axes) != len(self.positions):
             return
-        fig.set_layout_engine("none")
+        import matplotlib as mpl
+
+        # None means "the rcParams' engine" when they name one; "none" leaves a placeholder.
+        rc = mpl.rcParams
+        default = rc["figure.autolayout"] or rc["figure.constrained_layout.use"]
+        fig.set_layout_engine("none" if default else None)
         for ax, position in zip(fig.axes, self.positions, strict=True):
             ax.set_position(position)
 
@@ -171,21 +184,80 @@ def render_png(
     import matplotlib.pyplot as plt
 
     start = time.perf_counter()
-    fig = fn(**kwargs)
-    if fig is None:
-        raise TypeError(f"{getattr(fn, '__name__', fn)} must return a matplotlib Figure")
-    buf = io.BytesIO()
-    tight = {} if fig.get_layout_engine() is not None else {"bbox_inches": "tight"}
+    fig = _new_figure(fn, kwargs)
     try:
-        if layout is not None:
-            layout.apply(fig)
-        fig.savefig(buf, format="png", dpi=dpi, **tight)
-        if layout is not None:
-            layout.remember(fig)
+        png = _save_png(fig, dpi, layout)
     finally:
         plt.close(fig)
     _record_timing(fn, kwargs, time.perf_counter() - start)
+    return png
+
+
+def _new_figure(fn: Callable[..., Any], kwargs: dict[str, Any]) -> Any:
+    fig = fn(**kwargs)
+    if fig is None:
+        raise TypeError(f"{getattr(fn, '__name__', fn)} must return a matplotlib Figure")
+    return fig
+
+
+def _save_png(fig: Any, dpi: int, layout: FrozenLayout | None, crop: bool | None = None) -> bytes:
+    buf = io.BytesIO()
+    if crop is None:
+        crop = fig.get_layout_engine() is None
+    tight = {"bbox_inches": "tight"} if crop else {}
+    if layout is not None:
+        layout.apply(fig)
+    fig.savefig(buf, format="png", dpi=dpi, **tight)
+    if layout is not None:
+        layout.remember(fig)
     return buf.getvalue()
+
+
+class LiveFigure:
+    """The pictures of one live panel: ``fn``'s figure for each set of slider values.
+
+    If ``fn``'s figure carries an update hook (:data:`UPDATE_HOOK`), that figure is kept
+    (closed to pyplot, so that no notebook shows it) and each later picture is the same
+    figure redrawn by its hook, with the first picture's layout. Otherwise each picture is a
+    new figure, laid out like the first (:class:`FrozenLayout`).
+    """
+
+    def __init__(self, fn: Callable[..., Any], dpi: int = 90) -> None:
+        self.fn, self.dpi = fn, dpi
+        self.layout = FrozenLayout()
+        self.figure: Any = None
+        self.crop = False  # the kept figure is saved as its first picture was
+
+    def png(self, kwargs: dict[str, Any]) -> bytes:
+        """The picture for ``kwargs`` as PNG bytes."""
+        if self.figure is None:
+            return self._draw_new(kwargs)
+        start = time.perf_counter()
+        getattr(self.figure, UPDATE_HOOK)(**kwargs)
+        png = _save_png(self.figure, self.dpi, None, crop=self.crop)
+        _record_timing(self.fn, kwargs, time.perf_counter() - start)
+        return png
+
+    def _draw_new(self, kwargs: dict[str, Any]) -> bytes:
+        import matplotlib.pyplot as plt
+
+        start = time.perf_counter()
+        fig = _new_figure(self.fn, kwargs)
+        try:
+            png = _save_png(fig, self.dpi, self.layout)
+        finally:
+            plt.close(fig)
+        if callable(getattr(fig, UPDATE_HOOK, None)):
+            from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+            self.crop = fig.get_layout_engine() is None
+            self.layout.apply(fig)  # laid out once: later pictures keep these positions
+            # Closing left the figure a bare canvas, which would make savefig build a new Agg
+            # canvas, renderer and mathtext cache for every picture; one of its own is reused.
+            FigureCanvasAgg(fig)
+            self.figure = fig
+        _record_timing(self.fn, kwargs, time.perf_counter() - start)
+        return png
 
 
 def _record_timing(fn: Callable[..., Any], kwargs: dict[str, Any], seconds: float) -> None:
@@ -317,10 +389,11 @@ def live_widget(
     """The live rendering: ipywidgets sliders over the ranges; each move redraws the figure.
 
     Each picture is kept (up to :data:`LIVE_CACHE_SIZE`), so a slider moved back to a value
-    it has shown costs no drawing; new pictures reuse the first one's layout
-    (:class:`FrozenLayout`). In a running kernel, the pictures one step away from the
-    current values are drawn while the student looks (one at a time, between the kernel's
-    messages), so the next move usually finds its picture ready.
+    it has shown costs no drawing; new pictures reuse the first one's layout, or its very
+    figure when that has an update hook (:class:`LiveFigure`). In a running kernel, the
+    pictures of the other values (up to :data:`PREFETCH_AHEAD`, those one step away first)
+    are drawn while the student looks, one at a time between the kernel's messages, so a
+    move usually finds its picture ready.
     """
     import ipywidgets as w
 
@@ -333,12 +406,12 @@ def live_widget(
     status = w.HTML()
     cache: OrderedDict[tuple, bytes] = OrderedDict()
     pending: list[dict[str, Any]] = []
-    layout = FrozenLayout()
+    pictures = LiveFigure(fn, dpi=dpi)
 
     def draw(kwargs: dict[str, Any]) -> bytes:
         key = _key(kwargs)
         if key not in cache:
-            cache[key] = render_png(fn, kwargs, dpi=dpi, layout=layout)
+            cache[key] = pictures.png(kwargs)
             if len(cache) > LIVE_CACHE_SIZE:
                 cache.popitem(last=False)
         cache.move_to_end(key)
@@ -351,7 +424,7 @@ def live_widget(
                 continue
             try:
                 draw(kwargs)
-            except Exception:  # noqa: BLE001 - a failing neighbour shows when moved to
+            except Exception:  # noqa: BLE001 - a failing value shows when moved to
                 pass
             schedule()  # one picture per turn of the event loop: messages come first
             return
@@ -370,18 +443,31 @@ def live_widget(
         how = "shown again" if _key(kwargs) in cache else "redrawn"
         image.value = draw(kwargs)
         status.value = f"<small>{how} in {time.perf_counter() - t0:.2f} s</small>"
-        pending.clear()
-        for name, values in grids.items():
-            i = min(range(len(values)), key=lambda j: _distance(values[j], kwargs[name]))
-            for j in (i + 1, i - 1):
-                if 0 <= j < len(values):
-                    pending.append({**kwargs, name: values[j]})
+        pending[:] = _nearest_first(grids, kwargs)
         schedule()
 
     for s in sliders.values():
         s.observe(redraw, names="value")
     redraw()
     return w.VBox([*sliders.values(), image, status])
+
+
+def _nearest_first(grids: dict[str, list[Any]], kwargs: dict[str, Any]) -> list[dict[str, Any]]:
+    """Up to :data:`PREFETCH_AHEAD` other grid points, by steps from ``kwargs`` (the next
+    value up before the next one down)."""
+    offsets = []
+    for name, values in grids.items():
+        i = min(range(len(values)), key=lambda j: _distance(values[j], kwargs[name]))
+        steps = sorted(range(len(values)), key=lambda j: (abs(j - i), j < i))
+        offsets.append([(abs(j - i), values[j]) for j in steps[: PREFETCH_AHEAD + 1]])
+    combos = sorted(
+        itertools.product(*offsets), key=lambda combo: sum(steps for steps, _ in combo)
+    )
+    names = list(grids)
+    return [
+        {n: v for n, (_, v) in zip(names, combo, strict=True)}
+        for combo in combos[1 : PREFETCH_AHEAD + 1]
+    ]
 
 
 def _distance(a: Any, b: Any) -> float:
@@ -407,6 +493,13 @@ def interactive_figure(
     fn : callable
         ``fn(**values) -> matplotlib.figure.Figure``; keep it fast (well under a second), since
         the live rendering calls it on every move and the book calls it once per grid point.
+        Where building the figure is what costs the time, ``fn`` may set
+        ``fig.slider_update`` (:data:`UPDATE_HOOK`) to a callable that takes the same keywords
+        and puts their contents into that figure in place (new data, texts, limits; the axes
+        stay where they are): the live rendering then builds one figure and redraws it through
+        the hook on each move. The hook must leave the figure as ``fn`` would have drawn it
+        for those values (the book still calls ``fn`` for each of its pictures); drawing the
+        varying contents in ``fn`` through the hook itself keeps the two the same.
     static : bool, optional
         Force a rendering; by default static when ``RLCOURSE_STATIC_WIDGETS`` is set.
     dpi : int

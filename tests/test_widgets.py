@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import base64
+import io
 import json
 import re
 
@@ -10,7 +11,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pytest
 
-from rlcourse.widgets import grid_values, interactive_figure, static_mode
+from rlcourse.widgets import FrozenLayout, grid_values, interactive_figure, static_mode
 
 
 def _figure(gamma: float, n: int = 10):
@@ -124,7 +125,7 @@ def test_live_rendering_keeps_each_picture_it_has_drawn() -> None:
     assert calls == [0.0, 0.9], "a value already shown is not drawn again"
 
 
-def test_live_rendering_draws_the_neighbouring_values_ahead_in_a_running_loop() -> None:
+def test_live_rendering_draws_the_other_values_ahead_nearest_first_in_a_running_loop() -> None:
     import asyncio
 
     calls = []
@@ -136,20 +137,81 @@ def test_live_rendering_draws_the_neighbouring_values_ahead_in_a_running_loop() 
         return _figure(gamma)
 
     async def session() -> None:
-        box = interactive_figure(counted, static=False, gamma=[0.0, 0.5, 0.9])
+        box = interactive_figure(
+            counted, static=False, initial={"gamma": 0.5}, gamma=[0.0, 0.25, 0.5, 0.75, 1.0]
+        )
         slider, _, status = box.children
-        assert calls == [0.0], "the first picture is drawn at once, the neighbours later"
-        for _ in range(3):
-            await asyncio.sleep(0)  # the kernel is idle: the neighbour 0.5 is drawn
-        assert calls == [0.0, 0.5]
-        slider.value = 0.5
-        assert "shown again" in status.value and calls == [0.0, 0.5]
-        for _ in range(3):
+        assert calls == [0.5], "the first picture is drawn at once, the others later"
+        await asyncio.sleep(0)  # the kernel is idle: one picture per turn, next value up first
+        assert calls == [0.5, 0.75]
+        await asyncio.sleep(0)
+        assert calls == [0.5, 0.75, 0.25]
+        slider.value = 0.0  # a move is handled before the next picture ahead
+        assert "redrawn" in status.value and calls[-1] == 0.0
+        for _ in range(4):
             await asyncio.sleep(0)
-        assert calls == [0.0, 0.5, 0.9], "each neighbour is drawn once"
+        assert calls == [0.5, 0.75, 0.25, 0.0, 1.0], "each value is drawn once"
+        slider.value = 1.0
+        assert "shown again" in status.value
 
     asyncio.run(session())
     assert set(plt.get_fignums()) <= before, "the drawn pictures' figures are closed"
+
+
+def _png_pixels(png: bytes) -> np.ndarray:
+    return plt.imread(io.BytesIO(png), format="png")
+
+
+def _hooked(lam: float, calls: list[str]):
+    """_traces with an update hook, recording which of the two draws a picture."""
+    calls.append("new")
+    fig = _traces(lam)
+    line = fig.axes[0].lines[0]
+
+    def update(lam: float) -> None:
+        calls.append("update")
+        line.set_ydata((0.9 * lam) ** np.arange(10) * 0.9)
+        line.axes.relim()
+        line.axes.autoscale_view()
+
+    fig.slider_update = update
+    return fig
+
+
+def test_live_figure_with_an_update_hook_is_built_once_and_draws_as_a_new_one() -> None:
+    import functools
+
+    from rlcourse.widgets import LiveFigure, render_png
+
+    before = set(plt.get_fignums())
+    calls: list[str] = []
+    live = LiveFigure(functools.partial(_hooked, calls=calls))
+    fresh = FrozenLayout()
+    for lam in (0.0, 0.9, 0.5):
+        kept = live.png({"lam": lam})
+        new = render_png(_traces, {"lam": lam}, layout=fresh)
+        np.testing.assert_array_equal(_png_pixels(kept), _png_pixels(new))
+    assert calls == ["new", "update", "update"]
+    assert live.figure is not None and live.figure.get_layout_engine() is None
+    assert set(plt.get_fignums()) <= before, "the kept figure is not left to pyplot"
+    # Without a hook, each picture is a new figure.
+    calls.clear()
+    plain = LiveFigure(lambda lam: _traces(lam))
+    plain.png({"lam": 0.0}), plain.png({"lam": 0.9})
+    assert plain.figure is None
+
+
+def test_live_rendering_reuses_a_hooked_figure_between_moves() -> None:
+    import functools
+
+    calls: list[str] = []
+    box = interactive_figure(
+        functools.partial(_hooked, calls=calls), static=False, lam=[0.0, 0.5, 0.9]
+    )
+    slider, image, _ = box.children
+    first = image.value
+    slider.value = 0.9
+    assert image.value != first and calls == ["new", "update"]
 
 
 def test_live_pictures_reuse_the_first_pictures_layout() -> None:
