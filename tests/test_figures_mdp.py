@@ -8,6 +8,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 
+import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
@@ -59,6 +60,19 @@ def test_gamma_figure_returns_a_figure_at_slider_values(gamma: float) -> None:
     texts = [t.get_text() for t in fig.axes[0].texts]
     # The value of A is printed in its cell.
     assert f"{mdpx.random_policy_values(gamma)[1]:.2f}" in texts
+
+
+def test_gamma_figure_redrawn_in_place_matches_a_new_figure() -> None:
+    # The live slider keeps one figure and calls its update hook (rlcourse.widgets.LiveFigure);
+    # every picture must be the one a new figure with the same layout would give.
+    from rlcourse.widgets import FrozenLayout, LiveFigure, render_png
+
+    live, layout = LiveFigure(figs.gamma_figure), FrozenLayout()
+    for gamma in (0.9, 0.0, 0.5, 0.99):  # the chapter starts at 0.9
+        kept = plt.imread(io.BytesIO(live.png({"gamma": gamma})), format="png")
+        new = render_png(figs.gamma_figure, {"gamma": gamma}, layout=layout)
+        np.testing.assert_array_equal(kept, plt.imread(io.BytesIO(new), format="png"))
+    assert live.figure is not None, "gamma_figure has an update hook"
 
 
 @pytest.mark.parametrize("action", [None, 0, 1])

@@ -8,6 +8,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 
+import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
@@ -98,6 +99,25 @@ def test_lambda_figure_at_slider_values(lam: float, small_study: tdx.LambdaStudy
     text = fig.axes[-1].texts[0].get_text()
     assert ("never decays" in text) if lam == 1.0 else (f"{1 / (1 - lam):.3g} steps" in text)
     fig.savefig(io.BytesIO(), format="png")
+
+
+def test_lambda_figure_redrawn_in_place_matches_a_new_figure(
+    small_study: tdx.LambdaStudy,
+) -> None:
+    # The live slider keeps one figure and calls its update hook (rlcourse.widgets.LiveFigure);
+    # every picture must be the one a new figure with the same layout would give, including
+    # lambda = 1 (no lifetime line) and the values whose best error is undefined.
+    import functools
+
+    from rlcourse.widgets import FrozenLayout, LiveFigure, render_png
+
+    fn = functools.partial(figs.lambda_figure, data=small_study)
+    live, layout = LiveFigure(fn), FrozenLayout()
+    for lam in (0.8, tdx.LAMBDAS[0], tdx.LAMBDAS[-1], 0.9):
+        kept = plt.imread(io.BytesIO(live.png({"lam": lam})), format="png")
+        new = plt.imread(io.BytesIO(render_png(fn, {"lam": lam}, layout=layout)), format="png")
+        np.testing.assert_array_equal(kept, new)
+    assert live.figure is not None, "lambda_figure has an update hook"
 
 
 def test_lambda_figure_rejects_unknown_lambda(small_study: tdx.LambdaStudy) -> None:

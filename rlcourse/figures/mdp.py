@@ -16,6 +16,8 @@ eq. 3.8), §3.5 (Example 3.5, Figure 3.2) and Example 3.4 (pole balancing).
 
 from __future__ import annotations
 
+import functools
+
 import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.axes import Axes
@@ -37,6 +39,7 @@ __all__ = [
 _CART_X_LIMIT = 2.4
 _POLE_ANGLE_LIMIT = 12 * np.pi / 180
 _POLE_LENGTH = 1.0  # gymnasium's `length` is half the pole, 0.5
+_VALUE_FMT = "{:.2f}"
 
 
 def gamma_figure(gamma: float, *, n_weights: int = 120) -> Figure:
@@ -67,33 +70,56 @@ def gamma_figure(gamma: float, *, n_weights: int = 120) -> Figure:
         env,
         ax=ax_grid,
         values=V,
-        fmt="{:.2f}",
-        title=rf"$v_\pi$, random policy, $\gamma = {gamma:g}$",
+        fmt=_VALUE_FMT,
+        vmin=float(V.min()),
+        vmax=float(V.max()),
         colorbar=True,
     )
     fig.axes[-1].set_ylabel(r"$v_\pi(s)$")
-
-    w = discount_weights(gamma, n_weights)
-    horizon = effective_horizon(gamma)
     # One filled staircase instead of n_weights bars: the same picture, ten times faster.
-    ax_w.stairs(w, np.arange(n_weights + 1) - 0.5, fill=True, color="tab:blue", alpha=0.6)
-    ax_w.axvline(horizon, color="tab:red", lw=1.5, ls="--")
-    # Label beside the line, on whichever side has room.
-    right = horizon < 0.6 * n_weights
-    ax_w.text(
-        horizon + (2 if right else -2),
-        0.9,
-        rf"$1/(1-\gamma) = {horizon:.3g}$",
-        color="tab:red",
-        ha="left" if right else "right",
-        va="top",
+    ax_w.stairs(
+        np.zeros(n_weights), np.arange(n_weights + 1) - 0.5, fill=True, color="tab:blue", alpha=0.6
     )
+    ax_w.axvline(0.0, color="tab:red", lw=1.5, ls="--")
+    ax_w.text(0.0, 0.9, "", color="tab:red", va="top")
     ax_w.set_xlim(-1, n_weights)
     ax_w.set_ylim(0, 1.05)
     ax_w.set_xlabel("steps ahead $k$")
     ax_w.set_ylabel(r"weight of $R_{t+k+1}$ in $G_t$")
-    ax_w.set_title(rf"discount weights, $\sum_k \gamma^k = {horizon:.3g}$")
+    ax_w.set_title(r"discount weights $\gamma^k$: $\sum_k \gamma^k = 1/(1-\gamma)$")
+    # The slider redraws this figure in place (rlcourse.widgets.UPDATE_HOOK).
+    fig.slider_update = functools.partial(_show_gamma, fig, n_weights=n_weights)
+    _show_gamma(fig, gamma, n_weights=n_weights)
     return fig
+
+
+def _show_gamma(fig: Figure, gamma: float, *, n_weights: int) -> None:
+    """Put the values and weights of ``gamma`` into a figure made by :func:`gamma_figure`."""
+    ax_grid, ax_w = fig.axes[:2]
+    V = random_policy_values(float(gamma))
+    lo, hi = float(V.min()), float(V.max())
+    image = ax_grid.images[0]
+    image.set_data(V.reshape(image.get_array().shape))
+    image.set_clim(lo, hi)  # the colorbar follows its mappable
+    # plot_gridworld prints the values first, one per cell in row-major order, dark text on the
+    # pale middle of the colour map and white on its ends; the same rule here.
+    for text, v in zip(ax_grid.texts, V, strict=False):
+        shade = float(np.clip((v - lo) / (hi - lo), 0.0, 1.0))
+        text.set_text(_VALUE_FMT.format(v))
+        text.set_color("white" if abs(shade - 0.5) > 0.38 else "black")
+    # Plain text where the numbers change: mathtext is parsed anew for each new string, and
+    # that was a quarter of a redraw. The colorbar's label names the values v_pi(s).
+    ax_grid.set_title(f"random-policy values, γ = {gamma:g}")
+
+    staircase, line, label = ax_w.patches[0], ax_w.lines[0], ax_w.texts[0]
+    staircase.set_data(discount_weights(gamma, n_weights))
+    horizon = effective_horizon(gamma)
+    line.set_xdata([horizon, horizon])
+    # Label beside the line, on whichever side has room.
+    right = horizon < 0.6 * n_weights
+    label.set_x(horizon + (2 if right else -2))
+    label.set_horizontalalignment("left" if right else "right")
+    label.set_text(f"1/(1 − γ) = {horizon:.3g}")
 
 
 def draw_cartpole(

@@ -13,6 +13,7 @@ Sutton & Barto (2018), *Reinforcement Learning: An Introduction*, 2nd ed., §5.1
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Mapping, Sequence
 
 import matplotlib.pyplot as plt
@@ -172,42 +173,73 @@ def lambda_figure(lam: float, *, data: LambdaStudy | None = None) -> Figure:
     for ax, (method, title) in zip(axes, LAMBDA_PANELS, strict=False):
         errors = np.asarray(data.errors[method])
         plot_alpha_curves(data.alphas, errors, labels, ax=ax, title=title, highlight=i)
-        best_alpha, best_error = data.best(method, lam)
-        if np.isfinite(best_error):
-            ax.plot(best_alpha, best_error, "o", color="tab:red", ms=6)
-            ax.text(
-                0.97,
-                0.04,
-                f"best: α={best_alpha:.2f}, error {best_error:.3f}",
-                transform=ax.transAxes,
-                ha="right",
-                va="bottom",
-                fontsize=8,
-                color="tab:red",
-            )
+        ax.plot([], [], "o", color="tab:red", ms=6)  # the best alpha, placed by _show_lambda
+        ax.text(
+            0.97,
+            0.04,
+            "",
+            transform=ax.transAxes,
+            ha="right",
+            va="bottom",
+            fontsize=8,
+            color="tab:red",
+        )
         ax.get_legend().remove()
         if ax is not axes[0]:
             ax.set_ylabel("")
-    _trace_panel(axes[-1], lam, gamma=1.0)
-    fig.suptitle(f"19-state random walk, λ = {lam:g} (grey: the other λ)", fontsize=11)
+    _trace_panel(axes[-1])
+    # The slider redraws this figure in place (rlcourse.widgets.UPDATE_HOOK).
+    fig.slider_update = functools.partial(_show_lambda, fig, data=data)
+    _show_lambda(fig, lam, data=data)
     return fig
 
 
-def _trace_panel(ax: Axes, lam: float, *, gamma: float, n: int = 40) -> None:
-    k = np.arange(n)
-    ax.bar(k, trace_weights(gamma, lam, n), width=0.8, color="tab:red", alpha=0.7)
-    life = trace_lifetime(gamma, lam)
-    if np.isfinite(life):
-        ax.axvline(life, color="black", lw=1.0, ls="--")
-        label = f"lasts about 1/(1 − γλ) = {life:.3g} steps"
-    else:
-        label = "γλ = 1: the trace never decays (Monte Carlo)"
-    ax.text(0.97, 0.95, label, transform=ax.transAxes, ha="right", va="top", fontsize=8)
+def _show_lambda(fig: Figure, lam: float, *, data: LambdaStudy) -> None:
+    """Highlight ``lam`` in a figure made by :func:`lambda_figure`."""
+    i = data.index(lam)
+    for ax, (method, _) in zip(fig.axes, LAMBDA_PANELS, strict=False):
+        errors = np.asarray(data.errors[method])
+        # plot_alpha_curves drew the other rows in grey in row order, then the highlighted one.
+        *grey, red, best = ax.lines
+        for line, row in zip(grey, np.delete(errors, i, axis=0), strict=True):
+            line.set_ydata(row)
+        red.set_ydata(errors[i])
+        best_alpha, best_error = data.best(method, lam)
+        finite = bool(np.isfinite(best_error))
+        best.set_data([best_alpha], [best_error])
+        best.set_visible(finite)
+        ax.texts[-1].set_text(
+            f"best: α={best_alpha:.2f}, error {best_error:.3f}" if finite else ""
+        )
+    _show_trace(fig.axes[len(LAMBDA_PANELS)], lam, gamma=1.0)
+    fig.suptitle(f"19-state random walk, λ = {lam:g} (grey: the other λ)", fontsize=11)
+
+
+def _trace_panel(ax: Axes, n: int = 40) -> None:
+    ax.bar(np.arange(n), np.zeros(n), width=0.8, color="tab:red", alpha=0.7)
+    ax.axvline(0.0, color="black", lw=1.0, ls="--")
+    ax.text(0.97, 0.95, "", transform=ax.transAxes, ha="right", va="top", fontsize=8)
     ax.set_xlim(-0.5, n - 0.5)
     ax.set_ylim(0, 1.05)
     ax.set_xlabel("steps since the visit, $k$")
     ax.set_ylabel(r"trace weight $(\gamma\lambda)^k$")
     ax.set_title("the eligibility trace of one visit", fontsize=10)
+
+
+def _show_trace(ax: Axes, lam: float, *, gamma: float) -> None:
+    """The trace weights of ``lam`` and their lifetime in the panel of :func:`_trace_panel`."""
+    bars = ax.containers[0]
+    for bar, height in zip(bars, trace_weights(gamma, lam, len(bars)), strict=True):
+        bar.set_height(height)
+    life = trace_lifetime(gamma, lam)
+    line = ax.lines[0]
+    line.set_visible(bool(np.isfinite(life)))
+    if np.isfinite(life):
+        line.set_xdata([life, life])
+        label = f"lasts about 1/(1 − γλ) = {life:.3g} steps"
+    else:
+        label = "γλ = 1: the trace never decays (Monte Carlo)"
+    ax.texts[0].set_text(label)
 
 
 # --------------------------------------------------------------------------------------------
