@@ -384,7 +384,10 @@ class Adam:
         lr_t = float(self.lr * np.sqrt(1.0 - self.beta2**self.t) / (1.0 - self.beta1**self.t))
         eps_t = float(self.eps * np.sqrt(1.0 - self.beta2**self.t))
         m, v, g, a, b = self._m, self._v, self._g, self._a, self._b
-        np.concatenate([x.ravel() for x in grads], out=g)
+        if len(grads) == 1 and grads[0].shape == g.shape:
+            g = grads[0]  # already one flat vector (read only): no copy
+        else:
+            np.concatenate([x.ravel() for x in grads], out=g)
         m *= self.beta1
         m += np.multiply(g, 1.0 - self.beta1, out=a)
         v *= self.beta2
@@ -421,12 +424,17 @@ class RMSprop:
         self.params = list(params)
         self.lr, self.alpha, self.eps = lr, alpha, eps
         self._v = [np.zeros_like(p) for p in self.params]
+        self._a = [np.empty_like(p) for p in self.params]
+        self._b = [np.empty_like(p) for p in self.params]
 
     def step(self, grads: Sequence[np.ndarray]) -> None:
-        for p, g, v in zip(self.params, grads, self._v, strict=True):
+        # In place into two scratch arrays per parameter (out=): the formula's operations in
+        # its order, without allocating a temporary for each.
+        for p, g, v, a, b in zip(self.params, grads, self._v, self._a, self._b, strict=True):
             v *= self.alpha
-            v += (1.0 - self.alpha) * (g * g)
-            p -= self.lr * g / (np.sqrt(v) + self.eps)
+            v += np.multiply(np.multiply(g, g, out=a), 1.0 - self.alpha, out=a)
+            np.add(np.sqrt(v, out=b), self.eps, out=b)
+            p -= np.divide(np.multiply(g, self.lr, out=a), b, out=a)
 
 
 def numerical_gradient(f: Callable[[], float], x: np.ndarray, eps: float = 1e-6) -> np.ndarray:
