@@ -88,10 +88,13 @@ class SoftmaxPolicy:
         self.dtype = dtype
 
     def distribution(self, obs: np.ndarray) -> Categorical:
-        return Categorical(self.net(np.asarray(obs, dtype=self.dtype)))
+        # Column-major logits: the softmax's max and sum over the few actions of each row are
+        # then a few long vector operations, not one short loop per row (the same numbers).
+        return Categorical(np.asfortranarray(self.net(np.asarray(obs, dtype=self.dtype))))
 
     def mode(self, obs: np.ndarray) -> np.ndarray:
-        return self.distribution(obs).mode()
+        """The most probable actions: the argmax of the logits (no softmax needed)."""
+        return self.net.predict(np.asarray(obs, dtype=self.dtype)).argmax(axis=-1)
 
     def parameters(self) -> list[np.ndarray]:
         return self.net.parameters()
@@ -113,7 +116,8 @@ class SoftmaxPolicy:
         grad = dist.grad_log_prob(actions) * (-np.asarray(weights, self.dtype)[:, None] / n)
         if entropy_coef:
             grad -= (entropy_coef / n) * dist.grad_entropy()
-        self.net.backward(grad.astype(self.dtype, copy=False))
+        # row-major again: the layers' bias gradients sum its rows in that order
+        self.net.backward(np.ascontiguousarray(grad, dtype=self.dtype))
         return float(dist.entropy().mean())
 
 
