@@ -107,7 +107,9 @@ class ActorCritic:
     one stacked array per layer, so that a layer of both is one numpy call: at CartPole's sizes
     (batches of 8 to 256 rows, 64 units) the per-call overhead of numpy is as large as the
     arithmetic. Forward and backward are those of :class:`rlcourse.nn.Dense` and
-    :class:`rlcourse.nn.Tanh`, operation for operation, so the numbers are the same:
+    :class:`rlcourse.nn.Tanh`, operation for operation, so the numbers are the same, but for
+    the bias gradients (column sums), which are products with a vector of ones here, equal to
+    :class:`~rlcourse.nn.Dense`'s within float32 rounding (the order of the sum differs):
 
     .. math::
         h_{l+1} = \tanh(h_l W_l + b_l), \qquad
@@ -151,6 +153,7 @@ class ActorCritic:
         pi_head = Dense(hidden[-1], n_out, rng=rng, gain=0.01, dtype=dtype)
         v_head = Dense(hidden[-1], 1, rng=rng, gain=1.0, dtype=dtype)
         self._flatten(towers, pi_head, v_head, n_out if continuous else 0)
+        self._ones = np.ones(0, dtype=dtype)
 
     def _flatten(
         self, towers: list[list[Dense]], pi_head: Dense, v_head: Dense, n_log_std: int
@@ -226,17 +229,26 @@ class ActorCritic:
 
     def distribution(self, out: np.ndarray) -> Categorical | DiagGaussian:
         """The action distribution the policy outputs parametrise."""
-        return DiagGaussian(out, self.log_std) if self.continuous else Categorical(out)
+        if self.continuous:
+            return DiagGaussian(out, self.log_std)
+        # Column-major logits: the softmax's max and sum over the few actions of each row are
+        # then a few long vector operations, not one short loop per row (the same numbers).
+        return Categorical(np.asfortranarray(out))
 
     def backward(self, d_out: np.ndarray, d_values: np.ndarray) -> None:
         """Set every gradient from ``dL/d policy outputs`` and ``dL/d values``."""
         g_pi = d_out.astype(self.dtype, copy=False)
         g_v = d_values.astype(self.dtype, copy=False)[:, None]
         top = self._top
+        # Bias gradients are column sums, taken as products with a row of ones: numpy's sum
+        # over the rows of a (256, 64) array is a strided loop several times slower.
+        if self._ones.size < len(g_v):
+            self._ones = np.ones(len(g_v), dtype=self.dtype)
+        ones = self._ones[: len(g_v)]
         np.matmul(top[0].T, g_pi, out=self._dW_pi)
-        np.sum(g_pi, axis=0, out=self._db_pi)
+        np.matmul(ones, g_pi, out=self._db_pi)
         np.matmul(top[-1].T, g_v, out=self._dW_v)
-        np.sum(g_v, axis=0, out=self._db_v)
+        np.matmul(ones, g_v, out=self._db_v)
         # g_v @ W_v.T has an inner dimension of 1, for which numpy's matmul leaves BLAS; the
         # broadcast product is the same numbers.
         if top.shape[0] == 1:
@@ -252,7 +264,7 @@ class ActorCritic:
             g *= slope
             x = self._inputs[layer]
             np.matmul(np.swapaxes(x, -1, -2), g, out=self._dW[layer])
-            np.sum(g, axis=1, keepdims=True, out=self._db[layer])
+            np.matmul(ones[None], g, out=self._db[layer])
             if layer:  # the observations need no gradient
                 g = np.matmul(g, np.swapaxes(self._W[layer], -1, -2))
 
@@ -278,7 +290,9 @@ def clipped_surrogate(
     clipped = np.minimum(np.maximum(ratio, 1.0 - clip), 1.0 + clip) * advantages
     active = unclipped <= clipped
     n = max(log_prob.size, 1)
-    return float(-np.mean(np.minimum(unclipped, clipped))), (unclipped * active) / -n
+    # add.reduce / n is np.mean's numbers, without its overhead
+    loss = -np.add.reduce(np.minimum(unclipped, clipped)) / n
+    return float(loss), (unclipped * active) / -n
 
 
 def value_loss(
@@ -357,14 +371,15 @@ def _update(net, opt, batch: dict, idx: np.ndarray, hp: dict, clip: float | None
     None, PPO otherwise)."""
     obs, actions, adv = batch["obs"][idx], batch["actions"][idx], batch["adv"][idx]
     if hp["normalize_advantage"] and len(idx) > 1:
-        centred = adv - adv.mean()
-        # adv.std() is this, sqrt(mean(centred^2)), with more overhead than arithmetic
-        adv = centred / (np.sqrt(np.mean(centred * centred)) + 1e-8)
+        # adv.std() is sqrt(mean(centred^2)); add.reduce / n is np.mean's numbers, without
+        # its overhead (more than the arithmetic at these sizes)
+        centred = adv - np.add.reduce(adv) / adv.size
+        adv = centred / (np.sqrt(np.add.reduce(centred * centred) / adv.size) + 1e-8)
     out, values = net.forward(obs)
     dist = net.distribution(out)
     logp = dist.log_prob(actions)
     if clip is None:  # A2C: L = -mean(A log pi)
-        loss_pi, d_logp = float(-np.mean(adv * logp)), -adv / len(idx)
+        loss_pi, d_logp = float(-np.add.reduce(adv * logp) / adv.size), -adv / len(idx)
     else:
         loss_pi, d_logp = hp["surrogate_fn"](logp, batch["logp"][idx], adv, clip)
     vf_clip = hp.get("clip_range_vf")
@@ -384,6 +399,7 @@ def _update(net, opt, batch: dict, idx: np.ndarray, hp: dict, clip: float | None
         d_out = d_logp[:, None] * dist.grad_log_prob(actions)
         if beta:
             d_out = d_out - beta * dist.grad_entropy()
+        d_out = np.ascontiguousarray(d_out)  # row-major again, as the backward pass sums rows
     net.backward(d_out, hp["vf_coef"] * d_v)
     clip_grad_norm(net.gradients(), hp["max_grad_norm"])
     opt.step(net.gradients())

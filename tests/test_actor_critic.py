@@ -118,7 +118,13 @@ def test_actor_critic_computes_what_nn_layers_compute(shared: bool) -> None:
         pi.forward(obs), v.forward(obs)
         pi.backward(d_out), v.backward(d_v[:, None])
         grads = pi.gradients() + v.gradients()
-    np.testing.assert_array_equal(net.flat_grads, np.concatenate([g.ravel() for g in grads]))
+    want = np.concatenate([g.ravel() for g in grads])
+    # Weight gradients are the same numbers; bias gradients are the same column sums in
+    # another order (a product with ones), equal within float32 rounding.
+    bias = np.concatenate([np.full(g.size, g.ndim == 1) for g in grads])
+    np.testing.assert_array_equal(net.flat_grads[~bias], want[~bias])
+    np.testing.assert_allclose(net.flat_grads[bias], want[bias], rtol=1e-5, atol=1e-6)
+    assert not np.array_equal(net.flat_grads[bias], np.zeros(bias.sum()))
 
 
 def test_rmsprop_follows_the_pytorch_definition() -> None:
