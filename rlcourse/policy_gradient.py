@@ -317,13 +317,14 @@ def collect_episodes(
             step_actions = np.clip(actions, policy.low, policy.high)
         all_obs.append(obs)
         all_act.append(actions)
-        all_alive.append(alive.copy())
+        all_alive.append(alive)  # replaced, not changed in place, when an episode ends
         obs, reward, term, trunc, _ = envs.step(step_actions)
-        all_rew.append(np.where(alive, reward, 0.0))
+        all_rew.append(reward)  # only the steps each episode lived are kept below
         ended = alive & (term | trunc)
-        terminated[ended] = term[ended]
-        final_obs[ended] = obs[ended]
-        alive &= ~ended
+        if ended.any():  # on a few steps of hundreds
+            terminated[ended] = term[ended]
+            final_obs[ended] = obs[ended]
+            alive = alive & ~ended
     # Time-major (T, n) → episode-major rows, keeping only the steps each episode lived.
     mask = np.stack(all_alive, axis=1)
     observations = np.stack(all_obs, axis=1)[mask]
