@@ -31,12 +31,15 @@ import os
 import shutil
 import subprocess
 import sys
+import time
 from dataclasses import dataclass
 from pathlib import Path
+from queue import Empty
 from typing import Any
 
+from jupyter_client.asynchronous import AsyncKernelClient
 from jupyter_client.manager import AsyncKernelManager
-from traitlets import Bool, Dict, Integer, Unicode
+from traitlets import Bool, Dict, Integer, Type, Unicode
 
 import rlcourse
 from rlcourse.grading.errors import UserError
@@ -257,6 +260,54 @@ def acquire_uid(*, fresh: bool = False) -> int | None:
     raise UserError("no free sandbox uid (1000 grading kernels at once?)")
 
 
+class SandboxKernelClient(AsyncKernelClient):
+    """jupyter_client's async client, ready without an idle wait.
+
+    Upstream ``wait_for_ready`` ends by reading IOPub until nothing has come for 0.2 s:
+    a fifth of a second of sleep per kernel, in which a grading core stands idle (some
+    12 s of a 100-submission batch on two cores). The messages it drains are the status
+    messages of its own ``kernel_info`` requests; here they are read until the kernel's
+    ``idle`` for the last request, which is the last of them (IOPub is ordered), with the
+    same 0.2 s per message as the fallback. nbclient ignores IOPub messages of other
+    requests in any case, so what a cell records is unchanged.
+    """
+
+    async def wait_for_ready(self, timeout: float | None = None) -> None:  # type: ignore[override]
+        deadline = time.monotonic() + (float("inf") if timeout is None else timeout)
+        while True:
+            request = self.kernel_info()
+            try:
+                msg = await self.shell_channel.get_msg(timeout=1)
+            except Empty:
+                msg = None
+            if msg is not None and msg["msg_type"] == "kernel_info_reply":
+                try:  # IOPub is connected once a message of ours arrives on it
+                    first = await self.iopub_channel.get_msg(timeout=0.2)
+                except Empty:
+                    pass
+                else:
+                    self._handle_kernel_info_reply(msg)
+                    break
+            if not await self._async_is_alive():
+                raise RuntimeError("Kernel died before replying to kernel_info")
+            if time.monotonic() > deadline:
+                raise RuntimeError(f"Kernel didn't respond in {timeout:.0f} seconds")
+        while not _idle_after(first, request):
+            try:
+                first = await self.iopub_channel.get_msg(timeout=0.2)
+            except Empty:
+                break
+
+
+def _idle_after(msg: dict, request: str) -> bool:
+    """Is ``msg`` the kernel's status ``idle`` after the request ``request``?"""
+    return (
+        msg.get("msg_type") == "status"
+        and msg.get("content", {}).get("execution_state") == "idle"
+        and msg.get("parent_header", {}).get("msg_id") == request
+    )
+
+
 class SandboxKernelManager(AsyncKernelManager):
     """An ipykernel started inside :func:`bwrap_command`, reached over unix sockets.
 
@@ -271,6 +322,7 @@ class SandboxKernelManager(AsyncKernelManager):
     )
     limits = Dict({}, help="Limits fields (see rlcourse.grading.sandbox.Limits).").tag(config=True)
     isolated = Bool(True, help="False runs a plain kernel (isolation: none).").tag(config=True)
+    client_factory = Type(SandboxKernelClient, klass=AsyncKernelClient)
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
@@ -305,6 +357,11 @@ class SandboxKernelManager(AsyncKernelManager):
         if self.isolated and self.uid >= 0 and self.scratch:
             os.chown(self.scratch, 0, 0)
             Path(self.scratch).chmod(0o755)
+
+    async def _async_wait(self, pollinterval: float = 0.01) -> None:
+        """Wait for a killed kernel to be gone, asking every 10 ms: upstream asks every 100 ms,
+        a sleep of up to 0.1 s per submission that leaves a core idle."""
+        await super()._async_wait(pollinterval=pollinterval)
 
     async def _async_launch_kernel(self, kernel_cmd: list[str], **kw: Any) -> None:
         if not self.scratch:
