@@ -187,3 +187,63 @@ def test_the_feedback_exporter_gives_nbconverts_page_without_its_soup_pass() -> 
     images = soup.find_all("img")
     assert images and all(img.get("alt") for img in images)
     assert len(images) == len(reference.find_all("img"))
+
+
+def test_highlighting_is_remembered_without_changing_a_page() -> None:
+    """The feedback exporter highlights each code source once per worker: a page made with
+    what earlier pages highlighted is the page a fresh exporter makes, and a cell a student
+    changed is highlighted anew."""
+    from rlcourse.grading.feedback import _exporter, _FeedbackExporter
+
+    def graded(nb: nbformat.NotebookNode) -> nbformat.NotebookNode:
+        for c in nb.cells:
+            meta = c.metadata.get("nbgrader")
+            if meta:
+                meta.update(comment=None, score=1, points=meta.get("points", 1))
+        return nb
+
+    resources = {"nbgrader": dict(notebook=A, assignment=A, student="s", score=1, max_score=2,
+                                  late_penalty=0)}  # fmt: skip
+    first, second = graded(solution(A)), graded(solution(A))
+    cell(second, "discounted_return").source = "def discounted_return(r, g):\n    return 12345.0\n"
+    pages = [
+        _exporter().from_notebook_node(nb, resources=copy.deepcopy(resources))[0]
+        for nb in (first, second)
+    ]
+    fresh, _ = _FeedbackExporter(config=_exporter().config).from_notebook_node(
+        second, resources=copy.deepcopy(resources)
+    )
+    assert pages[1] == fresh
+    assert "12345" in pages[1] and "12345" not in pages[0]
+
+
+def test_a_kernel_is_ready_with_its_start_up_messages_read() -> None:
+    """The grader's kernel client reads the status messages of its start-up requests up to
+    the last one (not until 0.2 s of silence, as upstream): none is left for the first cell,
+    and the kernel answers."""
+    import asyncio
+    from queue import Empty
+
+    from rlcourse.grading.sandbox import SandboxKernelClient, SandboxKernelManager
+
+    async def start() -> tuple[dict | None, dict]:
+        km = SandboxKernelManager(isolated=False)
+        await km.start_kernel()
+        kc = km.client()
+        assert isinstance(kc, SandboxKernelClient)
+        kc.start_channels()
+        try:
+            await kc.wait_for_ready(timeout=120)
+            try:
+                left = await kc.iopub_channel.get_msg(timeout=1)
+            except Empty:
+                left = None
+            reply = await kc.execute("1 + 1", reply=True, timeout=60)
+        finally:
+            kc.stop_channels()
+            await km.shutdown_kernel(now=True)
+        return left, reply
+
+    left, reply = asyncio.run(start())
+    assert left is None, left
+    assert reply["content"]["status"] == "ok"

@@ -69,6 +69,21 @@ def _assets(out: Path) -> str:
     return "../../_assets/mathjax/tex-mml-chtml.js"
 
 
+class _CachedHighlight(Highlight2HTML):
+    """nbconvert's code highlighting, remembered per source: the exercise's own cells (tests,
+    set-up, the questions' code) are the same on every page of a class, and highlighting
+    them again was two thirds of a feedback page's CPU."""
+
+    def __call__(self, source, language=None, metadata=None):  # noqa: ANN001, ANN204
+        magics = (metadata or {}).get("magics_language")
+        return self._cached(source, language or self.pygments_lexer, magics)
+
+    @functools.lru_cache(maxsize=1024)  # noqa: B019 -- one highlighter per worker
+    def _cached(self, source: str, language: str | None, magics: str | None) -> str:
+        meta = {"magics_language": magics} if magics else None
+        return super().__call__(source, language, meta)
+
+
 class _FeedbackExporter(HTMLExporter):
     """nbconvert's HTML exporter without its final BeautifulSoup pass.
 
@@ -83,9 +98,7 @@ class _FeedbackExporter(HTMLExporter):
     ) -> tuple[str, dict]:
         lang = nb.metadata.get("language_info", {})
         lexer = lang.get("pygments_lexer", lang.get("name", None))
-        highlight = self.filters.get(
-            "highlight_code", Highlight2HTML(pygments_lexer=lexer, parent=self)
-        )
+        highlight = self.filters.get("highlight_code") or self._highlighter(lexer)
         resources = self._init_resources(resources)
         data_types = WidgetsDataTypeFilter(
             notebook_metadata=self._nb_metadata, parent=self, resources=resources
@@ -95,6 +108,12 @@ class _FeedbackExporter(HTMLExporter):
         body, resources = TemplateExporter.from_notebook_node(self, nb, resources, **kw)
         alt = '<img alt="No description has been provided for this image"'
         return _IMG_WITHOUT_ALT.sub(alt, body), resources
+
+    def _highlighter(self, lexer: str | None) -> _CachedHighlight:
+        made = self.__dict__.setdefault("_highlighters", {})
+        if lexer not in made:
+            made[lexer] = _CachedHighlight(pygments_lexer=lexer, parent=self)
+        return made[lexer]
 
 
 @functools.cache
