@@ -366,6 +366,10 @@ class ActorCriticAgent:
         return self.net.forward(np.asarray(observations, dtype=np.float32))[1]
 
 
+#: What :func:`_update` reads of a rollout.
+_UPDATE_KEYS = ("obs", "actions", "adv", "logp", "values", "returns")
+
+
 def _update(net, opt, batch: dict, idx: np.ndarray, hp: dict, clip: float | None) -> float:
     """One gradient step on the rows ``idx`` of the flattened rollout (A2C when ``clip`` is
     None, PPO otherwise)."""
@@ -497,7 +501,12 @@ def train(
             )
             batch["adv"], batch["returns"] = adv, adv + batch["values"]
             valid = batch.pop("valid").reshape(-1)
-            flat = {k: v.reshape(-1, *v.shape[2:])[valid] for k, v in batch.items()}
+            every = valid.all()  # no auto-reset step in the rollout: nothing to drop
+            flat = {
+                k: v.reshape(-1, *v.shape[2:]) if every else v.reshape(-1, *v.shape[2:])[valid]
+                for k, v in batch.items()
+                if k in _UPDATE_KEYS
+            }
             remaining = max(1.0 - rollouts.steps / total_steps, 0.0)
             opt.lr = hp["lr"] * (remaining if hp["lr_decay"] else 1.0)
             n = int(valid.sum())
