@@ -42,6 +42,8 @@ MAX_FRAMES = 200
 LIVE_CACHE_SIZE = 256
 #: Pictures the live rendering draws ahead of the student, nearest values first.
 PREFETCH_AHEAD = 32
+#: Seconds the live rendering waits after each picture drawn ahead before the next one.
+PREFETCH_PAUSE = 0.05
 #: Attribute of a figure holding ``update(**values)``, which redraws that figure in place for
 #: other slider values (see :func:`interactive_figure`).
 UPDATE_HOOK = "slider_update"
@@ -392,8 +394,9 @@ def live_widget(
     it has shown costs no drawing; new pictures reuse the first one's layout, or its very
     figure when that has an update hook (:class:`LiveFigure`). In a running kernel, the
     pictures of the other values (up to :data:`PREFETCH_AHEAD`, those one step away first)
-    are drawn while the student looks, one at a time between the kernel's messages, so a
-    move usually finds its picture ready.
+    are drawn while the student looks, one at a time with a pause between them
+    (:data:`PREFETCH_PAUSE`) in which the kernel handles its messages, so a move usually finds
+    its picture ready and otherwise waits at most for the picture being drawn.
     """
     import ipywidgets as w
 
@@ -426,7 +429,7 @@ def live_widget(
                 draw(kwargs)
             except Exception:  # noqa: BLE001 - a failing value shows when moved to
                 pass
-            schedule()  # one picture per turn of the event loop: messages come first
+            schedule()
             return
 
     def schedule() -> None:
@@ -435,7 +438,11 @@ def live_widget(
         except RuntimeError:  # not in a kernel's event loop: draw on demand only
             return
         if pending:
-            loop.call_soon(prefetch)
+            # Not call_soon: a kernel takes several turns of its loop to handle one message,
+            # and a picture drawn at each turn would make a move wait for several. After a
+            # pause a message that has arrived meanwhile is handled whole before the next
+            # picture, so a move waits at most for the one being drawn when it came.
+            loop.call_later(PREFETCH_PAUSE, prefetch)
 
     def redraw(_change: Any = None) -> None:
         t0 = time.perf_counter()

@@ -11,7 +11,13 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pytest
 
-from rlcourse.widgets import FrozenLayout, grid_values, interactive_figure, static_mode
+from rlcourse.widgets import (
+    PREFETCH_PAUSE,
+    FrozenLayout,
+    grid_values,
+    interactive_figure,
+    static_mode,
+)
 
 
 def _figure(gamma: float, n: int = 10):
@@ -142,14 +148,19 @@ def test_live_rendering_draws_the_other_values_ahead_nearest_first_in_a_running_
         )
         slider, _, status = box.children
         assert calls == [0.5], "the first picture is drawn at once, the others later"
-        await asyncio.sleep(0)  # the kernel is idle: one picture per turn, next value up first
-        assert calls == [0.5, 0.75]
         await asyncio.sleep(0)
+        assert calls == [0.5], "the kernel's other work first: a pause before drawing ahead"
+        # Each picture ahead comes PREFETCH_PAUSE after the previous one ends, so a wait just
+        # longer than the pause sees exactly one more (next value up first).
+        wait = 1.2 * PREFETCH_PAUSE
+        await asyncio.sleep(wait)
+        assert calls == [0.5, 0.75]
+        await asyncio.sleep(wait)
         assert calls == [0.5, 0.75, 0.25]
         slider.value = 0.0  # a move is handled before the next picture ahead
         assert "redrawn" in status.value and calls[-1] == 0.0
         for _ in range(4):
-            await asyncio.sleep(0)
+            await asyncio.sleep(wait)
         assert calls == [0.5, 0.75, 0.25, 0.0, 1.0], "each value is drawn once"
         slider.value = 1.0
         assert "shown again" in status.value
