@@ -7,10 +7,13 @@ chapters by default) in headless Chromium (Debian's, driven by Playwright; reque
 localhost are blocked), runs all its cells (through Lab's ``notebook:run-all-cells`` command,
 not the menus, whose items can render too late on a loaded machine), then on every slider
 panel presses the arrow key ``--moves`` times towards the farther end of the slider (values
-not drawn before) and as many times back (values drawn once already), and times each move
+not shown before, though the live rendering may have drawn them ahead while the kernel was
+idle) and as many times back (values shown once already), and times each move
 from the key press until the new picture is in the page. That is what a student waits for:
 browser event, comm message to the kernel, figure, PNG, comm message back (the live rendering
-of ``rlcourse.widgets.interactive_figure``).
+of ``rlcourse.widgets.interactive_figure``). Each move is timed twice: by the clock of this
+script (``median_s``, ...: includes Playwright's round trips to the browser) and inside the
+page, from the key's event to the new picture decoded (``in_page_median_s``, ...).
 """
 
 from __future__ import annotations
@@ -61,6 +64,24 @@ def _wait_idle(page) -> None:
     )
 
 
+# Times one move inside the page, from the key's event to the new picture decoded: what the
+# student waits for, without Playwright's own round trips (each a message to the browser and
+# back, on a loaded machine tens of milliseconds) that the wall-clock time includes.
+_STOPWATCH = """img => {
+  const watch = {pressed: null, shown: null};
+  window.__rlwStopwatch = watch;
+  const prev = img.src;
+  document.addEventListener('keydown', e => { watch.pressed = e.timeStamp; },
+                            {capture: true, once: true});
+  const seen = new MutationObserver(() => {
+    if (img.src === prev) return;
+    seen.disconnect();
+    img.decode().catch(() => null).then(() => { watch.shown = performance.now(); });
+  });
+  seen.observe(img, {attributes: true, attributeFilter: ['src']});
+}"""
+
+
 def measure_chapter(page, port: int, token: str, name: str, moves: int) -> dict:
     # A workspace of its own per chapter, so that Lab does not reopen the previous one.
     workspace = name.split(".")[0]
@@ -93,8 +114,8 @@ def measure_chapter(page, port: int, token: str, name: str, moves: int) -> dict:
         img = panel.locator("img").first
         img.wait_for(state="attached", timeout=60_000)
         handle = panel.locator(".noUi-handle").first
-        # Out towards the farther end (values never drawn before), then back over the same
-        # values (each drawn once already, which the live rendering keeps).
+        # Out towards the farther end (values never shown before), then back over the same
+        # values (each shown once already, which the live rendering keeps).
         now = float(handle.get_attribute("aria-valuenow"))
         low = float(handle.get_attribute("aria-valuemin"))
         high = float(handle.get_attribute("aria-valuemax"))
@@ -102,10 +123,12 @@ def measure_chapter(page, port: int, token: str, name: str, moves: int) -> dict:
             ("ArrowRight", "ArrowLeft") if high - now >= now - low else ("ArrowLeft", "ArrowRight")
         )
         times: dict[str, list[float]] = {"new": [], "revisit": []}
+        in_page: dict[str, list[float]] = {"new": [], "revisit": []}
         for kind, key in [("new", out)] * moves + [("revisit", back)] * moves:
             before = img.get_attribute("src")
             value = handle.get_attribute("aria-valuenow")
             handle.focus()
+            page.evaluate(_STOPWATCH, img.element_handle())
             t0 = time.perf_counter()
             page.keyboard.press(key)
             if handle.get_attribute("aria-valuenow") == value:
@@ -116,7 +139,11 @@ def measure_chapter(page, port: int, token: str, name: str, moves: int) -> dict:
                 timeout=60_000,
             )
             times[kind].append(time.perf_counter() - t0)
+            page.wait_for_function("() => window.__rlwStopwatch.shown !== null", timeout=60_000)
+            watch = page.evaluate("() => window.__rlwStopwatch")
+            in_page[kind].append((watch["shown"] - watch["pressed"]) / 1000)
         every = times["new"] + times["revisit"]
+        every_in_page = in_page["new"] + in_page["revisit"]
         result["sliders"].append(
             {
                 "median_s": statistics.median(every),
@@ -124,6 +151,9 @@ def measure_chapter(page, port: int, token: str, name: str, moves: int) -> dict:
                 "revisit_median_s": statistics.median(times["revisit"]),
                 "max_s": max(every),
                 "moves": len(every),
+                "in_page_median_s": statistics.median(every_in_page),
+                "in_page_new_value_median_s": statistics.median(in_page["new"]),
+                "in_page_revisit_median_s": statistics.median(in_page["revisit"]),
             }
         )
     return result
