@@ -11,7 +11,8 @@ A run has three steps:
    atomically. A result whose inputs are unchanged (same file, same exercise, same grader
    and limits) is not redone, so a run killed at any moment and started again finishes the
    rest and gives the same grades.
-3. **Record** (serial): every result goes into nbgrader's gradebook, and ``grades.csv`` is
+3. **Record** (while step 2 runs): each result goes into nbgrader's gradebook as it
+   arrives (the gradebook is made while the first kernels run), and ``grades.csv`` is
    then written from the gradebook (atomically), so the two never disagree. Only the
    students graded in this run change; other rows stay. A run that graded nothing new, and
    finds the outputs as the last run left them (``results/<assignment>/.recorded``), skips
@@ -31,8 +32,9 @@ import shutil
 import tempfile
 import time
 import warnings
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from contextlib import contextmanager
 from datetime import datetime
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -60,6 +62,8 @@ from rlcourse.grading.results import (
 from rlcourse.grading.sandbox import Isolation, acquire_uid, choose_isolation
 
 if TYPE_CHECKING:
+    from nbgrader.api import Gradebook
+
     from rlcourse.grading.autograde import Job
 
 # nbgrader, nbconvert and SQLAlchemy (seconds of imports) are imported in the functions that
@@ -247,59 +251,64 @@ def _prepare_jobs(
     return done, jobs
 
 
-def _run(
+@contextmanager
+def _grading(
     jobs: list[Job], n_jobs: int, progress: Progress, max_total: float
-) -> list[StudentResult]:
-    from rlcourse.grading.autograde import failed_result
+) -> Iterator[Iterator[StudentResult]]:
+    """Start grading ``jobs``; give the results one by one as they finish.
 
+    With several workers the kernels are already running when this gives its iterator, so
+    what the caller does before reading it (opening or making the gradebook) takes no time
+    of its own. Leaving early (an error) cancels the jobs not yet started.
+    """
     total = len(jobs)
-    results = []
 
-    def report(i: int, r: StudentResult) -> None:
+    def report(i: int, r: StudentResult) -> StudentResult:
         note = f" ({r.notes[0]})" if r.notes else ""
         progress(
             f"[{i}/{total}] {r.student}: {r.score:g}/{r.max_score:g} in {r.seconds:.1f} s{note}"
         )
+        return r
 
     if n_jobs <= 1 or total <= 1:
         uid = acquire_uid() if jobs and jobs[0].isolated else None
-        for i, job in enumerate(jobs, 1):
-            results.append(_safe_run(job, uid, max_total))
-            report(i, results[-1])
-        return results
+        yield (report(i, _safe_run(job, uid, max_total)) for i, job in enumerate(jobs, 1))
+        return
+    from rlcourse.grading.autograde import failed_result
+
     # fork: workers start in milliseconds and need no importable __main__ (a script calling
     # grade() works unguarded); the parent holds no threads or connections at this point.
+    # The first submit forks every worker, before the parent opens the gradebook.
     ctx = multiprocessing.get_context("fork")
-    with ProcessPoolExecutor(max_workers=n_jobs, mp_context=ctx, initializer=_init_worker) as pool:
+    pool = ProcessPoolExecutor(max_workers=n_jobs, mp_context=ctx, initializer=_init_worker)
+    try:
         futures = {pool.submit(_work, job): job for job in jobs}
-        for i, future in enumerate(as_completed(futures), 1):
-            job = futures[future]
-            try:
-                result = future.result()
-            except Exception as err:  # the worker itself died: that file only
-                result = failed_result(job, f"grading this file failed: {err}", max_total)
-            results.append(result)
-            report(i, result)
-    return results
+
+        def finished() -> Iterator[StudentResult]:
+            for i, future in enumerate(as_completed(futures), 1):
+                job = futures[future]
+                try:
+                    result = future.result()
+                except Exception as err:  # the worker itself died: that file only
+                    result = failed_result(job, f"grading this file failed: {err}", max_total)
+                yield report(i, result)
+
+        yield finished()
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
 
 
-def _record(url: str, assignment: str, results: list[StudentResult], due: datetime | None):
-    """Put ``results`` in the gradebook (one commit per student)."""
-    from nbgrader.api import Gradebook
-
-    with Gradebook(url) as gb:
-        if due is not None:
-            gb.update_or_create_assignment(assignment, duedate=due)
-        for r in sorted(results, key=lambda r: r.student):
-            gb.update_or_create_student(r.student)
-            stamp = parse_utc(r.submitted_at) if r.submitted_at else None
-            sub = gb.update_or_create_submission(assignment, r.student, timestamp=stamp)
-            scores = {c.grade_id: c.score for c in r.cells}
-            for notebook in sub.notebooks:
-                for g in notebook.grades:
-                    g.auto_score = scores.get(g.name, 0.0)
-                    g.needs_manual_grade = False
-            gb.db.commit()
+def _record(gb: Gradebook, assignment: str, r: StudentResult) -> None:
+    """Put one student's result in the gradebook (committed before the next student's)."""
+    gb.update_or_create_student(r.student)
+    stamp = parse_utc(r.submitted_at) if r.submitted_at else None
+    sub = gb.update_or_create_submission(assignment, r.student, timestamp=stamp)
+    scores = {c.grade_id: c.score for c in r.cells}
+    for notebook in sub.notebooks:
+        for g in notebook.grades:
+            g.auto_score = scores.get(g.name, 0.0)
+            g.needs_manual_grade = False
+    gb.db.commit()
 
 
 def _gradebook_rows(url: str, assignment: str) -> dict[str, tuple[float, float]]:
@@ -427,14 +436,24 @@ def grade(
         if not todo and _recorded(out, assignment, done.values(), state):
             say("nothing new to grade; the gradebook, grades.csv and the reports are up to date")
             return [done[s] for s in sorted(done)], problems
-        url = _ensure_gradebook(root, assignment, out)
+        from nbgrader.api import Gradebook
+
         start = time.monotonic()
-        for r in _run(todo, jobs or default_jobs(), say, max_total):
-            done[r.student] = r
+        # Each result goes into the gradebook as it arrives, while the other kernels run;
+        # a run killed part-way records every result again when it is started again.
+        with _grading(todo, jobs or default_jobs(), say, max_total) as graded:
+            url = _ensure_gradebook(root, assignment, out)
+            with Gradebook(url) as gb:
+                if due is not None:
+                    gb.update_or_create_assignment(assignment, duedate=due)
+                for student in sorted(done):
+                    _record(gb, assignment, done[student])
+                for r in graded:
+                    done[r.student] = r
+                    _record(gb, assignment, r)
         if todo:
             say(f"graded {len(todo)} submission(s) in {time.monotonic() - start:.1f} s")
         results = [done[s] for s in sorted(done)]
-        _record(url, assignment, results, due)
         rows = _gradebook_rows(url, assignment)
         _write_csv(out / "grades.csv", assignment, rows)
         from rlcourse.grading.reports import write_reports
