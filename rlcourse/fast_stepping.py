@@ -158,13 +158,18 @@ class CartPoleVectorStepper(gym.vector.VectorWrapper):
     ``CartPoleVectorEnv.step`` spends most of its time checking that the actions lie in the
     action space and building small arrays; on the eight copies of A2C and PPO that is several
     times the physics. This ``step`` is that method's arithmetic on the environment's own
-    float64 state arrays, every number from the same floating-point operations in the same
-    order (fewer, larger numpy calls): the same observations, rewards, terminations,
+    float64 state, every number from the same floating-point operations in the same order
+    (fewer, larger numpy calls, or Python floats for a few copies): the same observations,
+    rewards, terminations,
     truncations and next-step auto-resets (drawn from the environment's own generator), so a
     seeded run gives the same numbers (``tests/test_actor_critic.py`` checks it against
     gymnasium step by step). The actions must be valid (0 or 1 per copy): they are not checked.
     ``reset`` and everything else are the environment's.
     """
+
+    #: Up to this many copies, the physics runs on Python floats (fewer, cheaper operations
+    #: than numpy's calls on short arrays), beyond it on the arrays.
+    FLOAT_LOOP_UP_TO = 16
 
     def step(
         self, actions: np.ndarray
@@ -172,23 +177,11 @@ class CartPoleVectorStepper(gym.vector.VectorWrapper):
         e = self.env
         if e.state is None:
             raise RuntimeError("reset() before step()")
-        x, x_dot, theta, theta_dot = e.state
-        # sign(action - 1/2) * force_mag for actions 0 and 1, in one look-up
-        force = np.array((-e.force_mag, e.force_mag))[actions]
-        costheta = np.cos(theta)
-        sintheta = np.sin(theta)
-        temp = (force + e.polemass_length * np.square(theta_dot) * sintheta) / e.total_mass
-        thetaacc = (e.gravity * sintheta - costheta * temp) / (
-            e.length * (4.0 / 3.0 - e.masspole * np.square(costheta) / e.total_mass)
-        )
-        xacc = temp - e.polemass_length * thetaacc * costheta / e.total_mass
-        # Euler's four updates (x + tau * x_dot, ...) as one product and one sum
-        state = e.state + e.tau * np.array((x_dot, xacc, theta_dot, thetaacc))
+        if e.num_envs <= self.FLOAT_LOOP_UP_TO:
+            state, terminated = self._physics_floats(np.asarray(actions))
+        else:
+            state, terminated = self._physics_arrays(np.asarray(actions))
         e.state = state
-        # |x| > x_max is x < -x_max or x > x_max
-        terminated = (np.abs(state[0]) > e.x_threshold) | (
-            np.abs(state[2]) > e.theta_threshold_radians
-        )
         e.steps += 1
         truncated = e.steps >= e.max_episode_steps
         reward = np.ones(e.num_envs, dtype=np.float32)
@@ -201,6 +194,50 @@ class CartPoleVectorStepper(gym.vector.VectorWrapper):
             truncated[reset] = False
         e.prev_done = terminated | truncated
         return state.T.astype(np.float32), reward, terminated, truncated, {}
+
+    def _physics_arrays(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        e = self.env
+        x, x_dot, theta, theta_dot = e.state
+        # sign(action - 1/2) * force_mag for actions 0 and 1, in one look-up
+        force = np.array((-e.force_mag, e.force_mag))[actions]
+        costheta = np.cos(theta)
+        sintheta = np.sin(theta)
+        temp = (force + e.polemass_length * np.square(theta_dot) * sintheta) / e.total_mass
+        thetaacc = (e.gravity * sintheta - costheta * temp) / (
+            e.length * (4.0 / 3.0 - e.masspole * np.square(costheta) / e.total_mass)
+        )
+        xacc = temp - e.polemass_length * thetaacc * costheta / e.total_mass
+        # Euler's four updates (x + tau * x_dot, ...) as one product and one sum
+        state = e.state + e.tau * np.array((x_dot, xacc, theta_dot, thetaacc))
+        # |x| > x_max is x < -x_max or x > x_max
+        terminated = (np.abs(state[0]) > e.x_threshold) | (
+            np.abs(state[2]) > e.theta_threshold_radians
+        )
+        return state, terminated
+
+    def _physics_floats(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        # Python floats are IEEE doubles like numpy's float64, and +, -, *, / round the same:
+        # the same numbers as _physics_arrays; cos and sin stay numpy's (on the whole row).
+        e = self.env
+        fm, pml, mass, mp = e.force_mag, e.polemass_length, e.total_mass, e.masspole
+        g, length, tau = e.gravity, e.length, e.tau
+        x_max, theta_max = e.x_threshold, e.theta_threshold_radians
+        cos, sin = np.cos(e.state[2]).tolist(), np.sin(e.state[2]).tolist()
+        xs, x_dots, thetas, theta_dots, terminated = [], [], [], [], []
+        for x, x_dot, theta, theta_dot, a, c, s in zip(
+            *e.state.tolist(), actions.tolist(), cos, sin, strict=True
+        ):
+            force = fm if a == 1 else -fm
+            temp = (force + pml * (theta_dot * theta_dot) * s) / mass
+            thetaacc = (g * s - c * temp) / (length * (4.0 / 3.0 - mp * (c * c) / mass))
+            xacc = temp - pml * thetaacc * c / mass
+            x, theta = x + tau * x_dot, theta + tau * theta_dot
+            xs.append(x)
+            x_dots.append(x_dot + tau * xacc)
+            thetas.append(theta)
+            theta_dots.append(theta_dot + tau * thetaacc)
+            terminated.append(x < -x_max or x > x_max or theta < -theta_max or theta > theta_max)
+        return np.array((xs, x_dots, thetas, theta_dots)), np.array(terminated)
 
 
 def fast_vector_env(envs: gym.vector.VectorEnv) -> gym.vector.VectorEnv:

@@ -167,13 +167,14 @@ def test_rollouts_mask_the_reset_step_and_keep_the_final_state() -> None:
     assert not np.allclose(batch["obs"][t + 1, i], batch["obs"][t + 2, i])
 
 
+@pytest.mark.parametrize("n_envs", [5, 40])  # Python floats, numpy arrays
 @pytest.mark.parametrize("limit", [500, 10])
-def test_fast_vector_cartpole_steps_as_gymnasium(limit: int) -> None:
+def test_fast_vector_cartpole_steps_as_gymnasium(limit: int, n_envs: int) -> None:
     # Same observations, rewards, flags (dtypes and memory layout included) and next-step
     # auto-resets from the same generator, through terminations and (limit 10) truncations.
     def make() -> gym.vector.VectorEnv:
-        return gym.make_vec("CartPole-v1", num_envs=5, vectorization_mode="vector_entry_point",
-                            max_episode_steps=limit)  # fmt: skip
+        return gym.make_vec("CartPole-v1", num_envs=n_envs, max_episode_steps=limit,
+                            vectorization_mode="vector_entry_point")  # fmt: skip
 
     ours, theirs = fast_vector_env(make()), make()
     assert isinstance(ours, CartPoleVectorStepper)
@@ -181,7 +182,7 @@ def test_fast_vector_cartpole_steps_as_gymnasium(limit: int) -> None:
     rng = np.random.default_rng(0)
     ends = truncations = 0
     for _ in range(2_000):
-        actions = rng.integers(0, 2, size=5)
+        actions = rng.integers(0, 2, size=n_envs)
         got, want = ours.step(actions)[:4], theirs.step(actions)[:4]
         for a, b in zip(got, want, strict=True):
             assert a.dtype == b.dtype and a.flags.f_contiguous == b.flags.f_contiguous
