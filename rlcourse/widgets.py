@@ -420,7 +420,10 @@ def live_widget(
         cache.move_to_end(key)
         return cache[key]
 
+    timer: list[asyncio.TimerHandle] = []  # the one pending turn of prefetch, if any
+
     def prefetch() -> None:
+        timer.clear()
         while pending:
             kwargs = pending.pop(0)
             if _key(kwargs) in cache:
@@ -437,12 +440,17 @@ def live_widget(
             loop = asyncio.get_running_loop()
         except RuntimeError:  # not in a kernel's event loop: draw on demand only
             return
+        # One chain of pictures ahead per panel, its pause restarted by each move (a move
+        # scheduling a second chain would halve the pauses).
+        for handle in timer:
+            handle.cancel()
+        timer.clear()
         if pending:
             # Not call_soon: a kernel takes several turns of its loop to handle one message,
             # and a picture drawn at each turn would make a move wait for several. After a
             # pause a message that has arrived meanwhile is handled whole before the next
             # picture, so a move waits at most for the one being drawn when it came.
-            loop.call_later(PREFETCH_PAUSE, prefetch)
+            timer.append(loop.call_later(PREFETCH_PAUSE, prefetch))
 
     def redraw(_change: Any = None) -> None:
         t0 = time.perf_counter()

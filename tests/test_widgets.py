@@ -169,6 +169,27 @@ def test_live_rendering_draws_the_other_values_ahead_nearest_first_in_a_running_
     assert set(plt.get_fignums()) <= before, "the drawn pictures' figures are closed"
 
 
+def test_quick_moves_leave_one_chain_of_pictures_ahead() -> None:
+    import asyncio
+
+    calls = []
+
+    def counted(gamma: float):
+        calls.append(gamma)
+        return _figure(gamma)
+
+    async def session() -> None:
+        box = interactive_figure(counted, static=False, initial={"gamma": 3}, gamma=(0, 6, 1))
+        slider = box.children[0]
+        for value in (4, 2, 3):  # three moves before the kernel is idle again
+            slider.value = value
+        assert calls == [3, 4, 2]
+        await asyncio.sleep(1.2 * PREFETCH_PAUSE)
+        assert calls == [3, 4, 2, 5], "one picture ahead per pause, not one per move"
+
+    asyncio.run(session())
+
+
 def _png_pixels(png: bytes) -> np.ndarray:
     return plt.imread(io.BytesIO(png), format="png")
 
