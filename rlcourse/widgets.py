@@ -395,8 +395,9 @@ def live_widget(
     figure when that has an update hook (:class:`LiveFigure`). In a running kernel, the
     pictures of the other values (up to :data:`PREFETCH_AHEAD`, those one step away first)
     are drawn while the student looks, one at a time with a pause between them
-    (:data:`PREFETCH_PAUSE`) in which the kernel handles its messages, so a move usually finds
-    its picture ready and otherwise waits at most for the picture being drawn.
+    (:data:`PREFETCH_PAUSE`) in which the kernel handles its messages, the panel moved last
+    first, so a move usually finds its picture ready and otherwise waits at most for the one
+    picture being drawn (for any panel).
     """
     import ipywidgets as w
 
@@ -420,10 +421,8 @@ def live_widget(
         cache.move_to_end(key)
         return cache[key]
 
-    timer: list[asyncio.TimerHandle] = []  # the one pending turn of prefetch, if any
-
-    def prefetch() -> None:
-        timer.clear()
+    def ahead() -> bool:
+        """Draw one picture ahead; False when there is none left to draw."""
         while pending:
             kwargs = pending.pop(0)
             if _key(kwargs) in cache:
@@ -432,25 +431,8 @@ def live_widget(
                 draw(kwargs)
             except Exception:  # noqa: BLE001 - a failing value shows when moved to
                 pass
-            schedule()
-            return
-
-    def schedule() -> None:
-        try:
-            loop = asyncio.get_running_loop()
-        except RuntimeError:  # not in a kernel's event loop: draw on demand only
-            return
-        # One chain of pictures ahead per panel, its pause restarted by each move (a move
-        # scheduling a second chain would halve the pauses).
-        for handle in timer:
-            handle.cancel()
-        timer.clear()
-        if pending:
-            # Not call_soon: a kernel takes several turns of its loop to handle one message,
-            # and a picture drawn at each turn would make a move wait for several. After a
-            # pause a message that has arrived meanwhile is handled whole before the next
-            # picture, so a move waits at most for the one being drawn when it came.
-            timer.append(loop.call_later(PREFETCH_PAUSE, prefetch))
+            return True
+        return False
 
     def redraw(_change: Any = None) -> None:
         t0 = time.perf_counter()
@@ -459,12 +441,50 @@ def live_widget(
         image.value = draw(kwargs)
         status.value = f"<small>{how} in {time.perf_counter() - t0:.2f} s</small>"
         pending[:] = _nearest_first(grids, kwargs)
-        schedule()
+        _draw_ahead_soon(ahead)
 
     for s in sliders.values():
         s.observe(redraw, names="value")
     redraw()
     return w.VBox([*sliders.values(), image, status])
+
+
+# The panels with pictures to draw ahead, the one moved (or shown) last first, and the one
+# pending turn of drawing: one chain for all the panels of a kernel, so that a move waits at
+# most for one picture, whichever panel it is for, and the panel in use goes first.
+_AHEAD: list[Callable[[], bool]] = []
+_AHEAD_TIMER: list[asyncio.TimerHandle] = []
+
+
+def _draw_ahead_soon(panel: Callable[[], bool]) -> None:
+    """Put ``panel`` (which draws one picture ahead, or says it has none) first in line and
+    start the chain after a pause (:data:`PREFETCH_PAUSE`)."""
+    if panel in _AHEAD:
+        _AHEAD.remove(panel)
+    _AHEAD.insert(0, panel)
+    for handle in _AHEAD_TIMER:
+        handle.cancel()  # a move restarts the pause
+    _AHEAD_TIMER.clear()
+    try:
+        loop = asyncio.get_running_loop()
+    except RuntimeError:  # not in a kernel's event loop: draw on demand only
+        return
+    # Not call_soon: a kernel takes several turns of its loop to handle one message, and a
+    # picture drawn at each turn would make a move wait for several. After a pause a message
+    # that has arrived meanwhile is handled whole before the next picture, so a move waits at
+    # most for the one being drawn when it came.
+    _AHEAD_TIMER.append(loop.call_later(PREFETCH_PAUSE, _draw_one_ahead))
+
+
+def _draw_one_ahead() -> None:
+    _AHEAD_TIMER.clear()
+    while _AHEAD:
+        if _AHEAD[0]():
+            _AHEAD_TIMER.append(
+                asyncio.get_running_loop().call_later(PREFETCH_PAUSE, _draw_one_ahead)
+            )
+            return
+        _AHEAD.pop(0)  # that panel has drawn all its pictures ahead
 
 
 def _nearest_first(grids: dict[str, list[Any]], kwargs: dict[str, Any]) -> list[dict[str, Any]]:

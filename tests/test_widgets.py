@@ -190,6 +190,39 @@ def test_quick_moves_leave_one_chain_of_pictures_ahead() -> None:
     asyncio.run(session())
 
 
+def test_panels_share_one_chain_of_pictures_ahead_the_last_moved_first() -> None:
+    import asyncio
+
+    calls: list[tuple[str, float]] = []
+
+    def counted(gamma: float, panel: str):
+        calls.append((panel, gamma))
+        return _figure(gamma)
+
+    async def session() -> None:
+        first = interactive_figure(
+            lambda gamma: counted(gamma, "a"), static=False, initial={"gamma": 2}, gamma=(0, 4, 1)
+        )
+        interactive_figure(
+            lambda gamma: counted(gamma, "b"), static=False, initial={"gamma": 2}, gamma=(0, 4, 1)
+        )
+        calls.clear()
+        wait = 1.2 * PREFETCH_PAUSE
+        await asyncio.sleep(wait)
+        assert calls == [("b", 3)], "one picture per pause for all panels, the newest first"
+        first.children[0].value = 3  # panel a has drawn nothing ahead yet: drawn now
+        assert calls[-1] == ("a", 3)
+        await asyncio.sleep(wait)
+        assert calls[-1] == ("a", 4), "the panel moved last goes first"
+        for _ in range(8):
+            await asyncio.sleep(wait)
+        assert sorted(calls) == [("a", v) for v in range(5) if v != 2] + [
+            ("b", v) for v in range(5) if v != 2
+        ], "then the other panel's pictures, each once"
+
+    asyncio.run(session())
+
+
 def _png_pixels(png: bytes) -> np.ndarray:
     return plt.imread(io.BytesIO(png), format="png")
 
