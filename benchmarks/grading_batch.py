@@ -1,7 +1,10 @@
 """A class's batch: ``rlcourse grade`` on N honest ex01 submissions, serial and parallel,
 against nbgrader's own serial ``autograde`` (plus ``generate_feedback``) on the same files.
 
-    .venv/bin/python benchmarks/grading_batch.py [N]      # N = 100 by default
+    .venv/bin/python benchmarks/grading_batch.py [N] [--rlcourse-only]   # N = 100 by default
+
+``--rlcourse-only`` skips nbgrader's runs (most of the time of a small development batch)
+and writes ``grading_batch-rlcourse-only.json`` instead.
 
 Prints a table with the load average beside it (on a shared machine the times mean little
 without it) and writes ``benchmarks/results/grading_batch.json``. Target (issue 7): 100
@@ -90,7 +93,7 @@ def _differences(a: Path, b: Path) -> list[dict]:
     ]
 
 
-def main(n: int = 100) -> dict:
+def main(n: int = 100, *, nbgrader: bool = True) -> dict:
     from rlcourse.grading.grade import default_jobs
     from rlcourse.grading.release import generate
     from tests.grading_helpers import solution, write_submission
@@ -109,6 +112,9 @@ def main(n: int = 100) -> dict:
         same = (tmp / "g1" / "grades.csv").read_bytes() == (tmp / "gN" / "grades.csv").read_bytes()
         result["csv_identical"] = same
         result["csv_differences"] = [] if same else _differences(tmp / "g1", tmp / "gN")
+        if not nbgrader:
+            result["load_after"] = os.getloadavg()
+            return result
 
         # nbgrader's own pipeline, serial, in its own layout (same submissions, no sandbox).
         state = tmp / "nb"
@@ -139,10 +145,13 @@ def main(n: int = 100) -> dict:
 
 
 if __name__ == "__main__":
-    res = main(int(sys.argv[1]) if len(sys.argv) > 1 else 100)
+    only = "--rlcourse-only" in sys.argv[1:]
+    args = [a for a in sys.argv[1:] if a != "--rlcourse-only"]
+    res = main(int(args[0]) if args else 100, nbgrader=not only)
     out = ROOT / "benchmarks" / "results"
     out.mkdir(parents=True, exist_ok=True)
-    (out / "grading_batch.json").write_text(json.dumps(res, indent=1) + "\n")
+    name = "grading_batch-rlcourse-only.json" if only else "grading_batch.json"
+    (out / name).write_text(json.dumps(res, indent=1) + "\n")
     load = ", ".join(f"{x:.2f}" for x in res["load_before"])
     print(f"{res['submissions']} honest {A} submissions, {res['cores']} cores, load {load}")
     print("                                      wall s    CPU s (kernels included)")
@@ -153,11 +162,14 @@ if __name__ == "__main__":
         ("nbgrader autograde (serial)", "nbgrader_autograde", "(no sandbox)"),
         ("nbgrader generate_feedback", "nbgrader_feedback", ""),
     ]:
+        if key + "_s" not in res:
+            continue
         print(f"  {label:34s} {res[key + '_s']:7.1f}  {res[key + '_cpu_s']:7.1f} {note}")
     load = ", ".join(f"{x:.2f}" for x in res["load_after"])
+    speedup = res.get("speedup_vs_nbgrader")
     print(
-        f"  speed-up vs nbgrader (with feedback) {res['speedup_vs_nbgrader']:.2f}x; "
-        f"grades.csv identical for --jobs 1 and default: {res['csv_identical']}; "
+        (f"  speed-up vs nbgrader (with feedback) {speedup:.2f}x; " if speedup else "  ")
+        + f"grades.csv identical for --jobs 1 and default: {res['csv_identical']}; "
         f"load after {load}"
     )
     for diff in res["csv_differences"]:
