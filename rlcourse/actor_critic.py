@@ -366,15 +366,18 @@ class ActorCriticAgent:
         return self.net.forward(np.asarray(observations, dtype=np.float32))[1]
 
 
-#: What :func:`_update` reads of a rollout.
+#: What :func:`_update` reads of a rollout (the values only to clip the critic's loss).
 _UPDATE_KEYS = ("obs", "actions", "adv", "logp", "values", "returns")
 
 
-def _update(net, opt, batch: dict, idx: np.ndarray, hp: dict, clip: float | None) -> float:
-    """One gradient step on the rows ``idx`` of the flattened rollout (A2C when ``clip`` is
-    None, PPO otherwise)."""
-    obs, actions, adv = batch["obs"][idx], batch["actions"][idx], batch["adv"][idx]
-    if hp["normalize_advantage"] and len(idx) > 1:
+def _update(net, opt, batch: dict, idx: np.ndarray | None, hp: dict, clip: float | None) -> float:
+    """One gradient step on the rows ``idx`` of the flattened rollout (all of them, in order,
+    when None: no copy), A2C when ``clip`` is None, PPO otherwise."""
+    if idx is not None:
+        batch = {k: v[idx] for k, v in batch.items()}
+    obs, actions, adv = batch["obs"], batch["actions"], batch["adv"]
+    n = len(obs)
+    if hp["normalize_advantage"] and n > 1:
         # adv.std() is sqrt(mean(centred^2)); add.reduce / n is np.mean's numbers, without
         # its overhead (more than the arithmetic at these sizes)
         centred = adv - np.add.reduce(adv) / adv.size
@@ -383,17 +386,17 @@ def _update(net, opt, batch: dict, idx: np.ndarray, hp: dict, clip: float | None
     dist = net.distribution(out)
     logp = dist.log_prob(actions)
     if clip is None:  # A2C: L = -mean(A log pi)
-        loss_pi, d_logp = float(-np.add.reduce(adv * logp) / adv.size), -adv / len(idx)
+        loss_pi, d_logp = float(-np.add.reduce(adv * logp) / adv.size), -adv / n
     else:
-        loss_pi, d_logp = hp["surrogate_fn"](logp, batch["logp"][idx], adv, clip)
+        loss_pi, d_logp = hp["surrogate_fn"](logp, batch["logp"], adv, clip)
     vf_clip = hp.get("clip_range_vf")
-    old_values = None if vf_clip is None else batch["values"][idx]
+    old_values = None if vf_clip is None else batch["values"]
     loss_v, d_v = value_loss(
-        values, batch["returns"][idx], kind=hp["critic_loss"], old_values=old_values, clip=vf_clip
+        values, batch["returns"], kind=hp["critic_loss"], old_values=old_values, clip=vf_clip
     )
     # Entropy bonus: minimise -beta * mean(H) (a Gaussian's entropy reads log_std, which the
     # step below changes in place: take it now).
-    beta = hp["ent_coef"] / len(idx)
+    beta = hp["ent_coef"] / n
     entropy = float(np.mean(dist.entropy())) if beta else 0.0
     if net.continuous:
         g_mu, g_ls = dist.grad_log_prob(actions)
@@ -505,13 +508,13 @@ def train(
             flat = {
                 k: v.reshape(-1, *v.shape[2:]) if every else v.reshape(-1, *v.shape[2:])[valid]
                 for k, v in batch.items()
-                if k in _UPDATE_KEYS
+                if k in _UPDATE_KEYS and (k != "values" or hp.get("clip_range_vf") is not None)
             }
             remaining = max(1.0 - rollouts.steps / total_steps, 0.0)
             opt.lr = hp["lr"] * (remaining if hp["lr_decay"] else 1.0)
             n = int(valid.sum())
             if algorithm == "a2c":
-                losses.append(_update(net, opt, flat, np.arange(n), hp, None))
+                losses.append(_update(net, opt, flat, None, hp, None))
             else:
                 clip = hp["clip_range"] * (remaining if hp["clip_decay"] else 1.0)
                 for _ in range(hp["n_epochs"]):
