@@ -148,5 +148,25 @@ def test_gamma_figure_slider_extremes(gamma: float) -> None:
     assert len(fig.axes) == 3
 
 
+def test_gamma_figure_redrawn_in_place_matches_a_new_figure() -> None:
+    # The live slider keeps one figure and calls its update hook (rlcourse.widgets.LiveFigure);
+    # every picture must be the one a new figure with the same layout would give.
+    import functools
+    import io
+
+    import matplotlib.pyplot as plt
+
+    from rlcourse.widgets import FrozenLayout, LiveFigure, render_png
+
+    sweep = experiments.gamma_sweep(experiments.GAMMAS)
+    fn = functools.partial(dp.gamma_figure, sweep=sweep)
+    live, layout = LiveFigure(fn), FrozenLayout()
+    for gamma in (experiments.GAMMAS[0], experiments.GAMMAS[-1], 0.9):
+        kept = plt.imread(io.BytesIO(live.png({"gamma": gamma})), format="png")
+        new = plt.imread(io.BytesIO(render_png(fn, {"gamma": gamma}, layout=layout)), format="png")
+        np.testing.assert_array_equal(kept, new)
+    assert live.figure is not None, "gamma_figure has an update hook"
+
+
 def test_gamma_figure_default_sweep() -> None:
     assert isinstance(dp.gamma_figure(0.9), Figure)

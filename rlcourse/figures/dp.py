@@ -12,6 +12,7 @@ Sutton & Barto (2018), *Reinforcement Learning: An Introduction*, 2nd ed., §3.5
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Mapping, Sequence
 from functools import lru_cache
 from types import SimpleNamespace
@@ -334,26 +335,46 @@ def gamma_figure(gamma: float, sweep: Mapping[float, OptimalSolution] | None = N
     matplotlib.figure.Figure
     """
     sweep = _default_sweep() if sweep is None else sweep
-    gamma = min(sweep, key=lambda g: abs(g - gamma))
-    V, policy = sweep[gamma].V, sweep[gamma].policy
     env = GridWorld.example_3_5()
     fig, axes = plt.subplots(
         1, 3, figsize=(11.5, 3.7), layout="constrained", gridspec_kw={"width_ratios": [1, 1, 1.25]}
     )
-    fmt = "{:.1f}" if V.max() < 100 else "{:.0f}"
-    plot_gridworld(env, ax=axes[0], values=V, fmt=fmt, title=rf"$v_*$, $\gamma = {gamma:g}$")
-    plot_gridworld(env, ax=axes[1], policy=policy, title=r"$\pi_*$ (all optimal actions)")
     gs = np.array(sorted(sweep))
-    states = {"A (0, 1)": 1, "B (0, 3)": 3, "corner (4, 4)": 24}
     ax = axes[2]
-    for label, s in states.items():
+    for label, s in _TRACKED_STATES.items():
         per_step = np.array([(1 - g) * sweep[g].V[s] for g in gs])
         (line,) = ax.plot(gs, per_step, marker="o", ms=3, lw=1.2, label=label)
-        ax.plot([gamma], [(1 - gamma) * V[s]], "o", ms=8, color=line.get_color())
-    ax.axvline(gamma, color="0.5", lw=0.8, ls=":")
+        ax.plot([], [], "o", ms=8, color=line.get_color())  # this discount's, placed below
+    ax.axvline(0.0, color="0.5", lw=0.8, ls=":")
     ax.set_xlabel(r"$\gamma$")
     ax.set_ylabel(r"$(1-\gamma)\,v_*(s)$")
     ax.set_title("value per step, all discounts")
     ax.set_ylim(-0.3, 10.5)
     ax.legend(frameon=False, fontsize=8)
+    # The slider redraws this figure in place (rlcourse.widgets.UPDATE_HOOK).
+    fig.slider_update = functools.partial(_show_gamma, fig, sweep=sweep, env=env)
+    _show_gamma(fig, gamma, sweep=sweep, env=env)
     return fig
+
+
+_TRACKED_STATES = {"A (0, 1)": 1, "B (0, 3)": 3, "corner (4, 4)": 24}
+
+
+def _show_gamma(
+    fig: Figure, gamma: float, *, sweep: Mapping[float, OptimalSolution], env: GridWorld
+) -> None:
+    """Draw the solution for ``gamma`` into a figure made by :func:`gamma_figure`."""
+    gamma = min(sweep, key=lambda g: abs(g - gamma))
+    V, policy = sweep[gamma].V, sweep[gamma].policy
+    ax_v, ax_pi, ax = fig.axes[:3]
+    # The two grids are drawn anew in their axes (the arrows differ in number from one
+    # discount to the next); the figure, its layout and the third panel stay.
+    ax_v.clear()
+    ax_pi.clear()
+    fmt = "{:.1f}" if V.max() < 100 else "{:.0f}"
+    plot_gridworld(env, ax=ax_v, values=V, fmt=fmt, title=rf"$v_*$, $\gamma = {gamma:g}$")
+    plot_gridworld(env, ax=ax_pi, policy=policy, title=r"$\pi_*$ (all optimal actions)")
+    markers = ax.lines[1 : 2 * len(_TRACKED_STATES) : 2]
+    for marker, s in zip(markers, _TRACKED_STATES.values(), strict=True):
+        marker.set_data([gamma], [(1 - gamma) * V[s]])
+    ax.lines[-1].set_xdata([gamma, gamma])
