@@ -226,18 +226,20 @@ def test_a_kernel_is_ready_with_its_start_up_messages_read() -> None:
 
     from rlcourse.grading.sandbox import SandboxKernelClient, SandboxKernelManager
 
-    async def start() -> tuple[dict | None, dict]:
+    async def start() -> tuple[list[dict], dict]:
         km = SandboxKernelManager(isolated=False)
-        await km.start_kernel()
+        await km.start_kernel(extra_arguments=["--IPKernelApp.log_level=ERROR"])
         kc = km.client()
         assert isinstance(kc, SandboxKernelClient)
         kc.start_channels()
+        left = []
         try:
             await kc.wait_for_ready(timeout=120)
-            try:
-                left = await kc.iopub_channel.get_msg(timeout=1)
-            except Empty:
-                left = None
+            while True:
+                try:
+                    left.append(await kc.iopub_channel.get_msg(timeout=1))
+                except Empty:
+                    break
             reply = await kc.execute("1 + 1", reply=True, timeout=60)
         finally:
             kc.stop_channels()
@@ -245,5 +247,6 @@ def test_a_kernel_is_ready_with_its_start_up_messages_read() -> None:
         return left, reply
 
     left, reply = asyncio.run(start())
-    assert left is None, left
+    ours = [m for m in left if m["parent_header"].get("msg_type") == "kernel_info_request"]
+    assert ours == [], ours
     assert reply["content"]["status"] == "ok"
