@@ -44,6 +44,9 @@ LIVE_CACHE_SIZE = 256
 PREFETCH_AHEAD = 32
 #: Seconds the live rendering waits after each picture drawn ahead before the next one.
 PREFETCH_PAUSE = 0.05
+#: Seconds without a move before the live rendering starts drawing ahead: a picture cannot be
+#: interrupted, so one begun while the slider is still moving would hold up the next move.
+PREFETCH_AFTER_MOVE = 0.4
 #: Attribute of a figure holding ``update(**values)``, which redraws that figure in place for
 #: other slider values (see :func:`interactive_figure`).
 UPDATE_HOOK = "slider_update"
@@ -394,10 +397,10 @@ def live_widget(
     it has shown costs no drawing; new pictures reuse the first one's layout, or its very
     figure when that has an update hook (:class:`LiveFigure`). In a running kernel, the
     pictures of the other values (up to :data:`PREFETCH_AHEAD`, those one step away first)
-    are drawn while the student looks, one at a time with a pause between them
-    (:data:`PREFETCH_PAUSE`) in which the kernel handles its messages, the panel moved last
-    first, so a move usually finds its picture ready and otherwise waits at most for the one
-    picture being drawn (for any panel).
+    are drawn while the student looks (from :data:`PREFETCH_AFTER_MOVE` after the last move),
+    one at a time with a pause between them (:data:`PREFETCH_PAUSE`) in which the kernel
+    handles its messages, the panel moved last first, so a move usually finds its picture
+    ready and otherwise waits at most for the one picture being drawn (for any panel).
     """
     import ipywidgets as w
 
@@ -458,7 +461,7 @@ _AHEAD_TIMER: list[asyncio.TimerHandle] = []
 
 def _draw_ahead_soon(panel: Callable[[], bool]) -> None:
     """Put ``panel`` (which draws one picture ahead, or says it has none) first in line and
-    start the chain after a pause (:data:`PREFETCH_PAUSE`)."""
+    start the chain once the slider has rested (:data:`PREFETCH_AFTER_MOVE`)."""
     if panel in _AHEAD:
         _AHEAD.remove(panel)
     _AHEAD.insert(0, panel)
@@ -469,17 +472,17 @@ def _draw_ahead_soon(panel: Callable[[], bool]) -> None:
         loop = asyncio.get_running_loop()
     except RuntimeError:  # not in a kernel's event loop: draw on demand only
         return
-    # Not call_soon: a kernel takes several turns of its loop to handle one message, and a
-    # picture drawn at each turn would make a move wait for several. After a pause a message
-    # that has arrived meanwhile is handled whole before the next picture, so a move waits at
-    # most for the one being drawn when it came.
-    _AHEAD_TIMER.append(loop.call_later(PREFETCH_PAUSE, _draw_one_ahead))
+    _AHEAD_TIMER.append(loop.call_later(PREFETCH_AFTER_MOVE, _draw_one_ahead))
 
 
 def _draw_one_ahead() -> None:
     _AHEAD_TIMER.clear()
     while _AHEAD:
         if _AHEAD[0]():
+            # Not call_soon: a kernel takes several turns of its loop to handle one message,
+            # and a picture drawn at each turn would make a move wait for several. After a
+            # pause a message that has arrived meanwhile is handled whole before the next
+            # picture, so a move waits at most for the one being drawn when it came.
             _AHEAD_TIMER.append(
                 asyncio.get_running_loop().call_later(PREFETCH_PAUSE, _draw_one_ahead)
             )
