@@ -57,6 +57,17 @@ def _wait_for_server(lab: subprocess.Popen, port: int, token: str, timeout: floa
     raise TimeoutError(f"jupyter-lab did not answer on port {port} within {timeout:.0f} s")
 
 
+def _shut_down_kernels(port: int, token: str) -> None:
+    """Stop every kernel, so that a chapter measured earlier (whose panels may still be drawing
+    pictures ahead) does not share the machine with the next one."""
+    base = f"http://127.0.0.1:{port}/api/kernels"
+    with urllib.request.urlopen(f"{base}?token={token}", timeout=30) as response:
+        kernels = json.load(response)
+    for kernel in kernels:
+        request = urllib.request.Request(f"{base}/{kernel['id']}?token={token}", method="DELETE")
+        urllib.request.urlopen(request, timeout=60).close()
+
+
 def _wait_idle(page) -> None:
     # The kernel must be connected (and done) before cells run or are measured.
     page.wait_for_function(
@@ -230,6 +241,7 @@ def main() -> None:
                     }
                 print(name, json.dumps(results[name]), flush=True)
                 page.close()
+                _shut_down_kernels(port, token)
             browser.close()
     finally:
         lab.terminate()
