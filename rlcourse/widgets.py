@@ -44,8 +44,9 @@ LIVE_CACHE_SIZE = 256
 PREFETCH_AHEAD = 32
 #: Seconds the live rendering waits after each picture drawn ahead before the next one.
 PREFETCH_PAUSE = 0.05
-#: Seconds without a move before the live rendering starts drawing ahead: a picture cannot be
-#: interrupted, so one begun while the slider is still moving would hold up the next move.
+#: Seconds without a move before the live rendering draws ahead more than one step away: a
+#: picture cannot be interrupted, so one begun while the slider is still moving would hold up
+#: the next move (the values one step away are drawn at once: the next move may want one).
 PREFETCH_AFTER_MOVE = 0.4
 #: Attribute of a figure holding ``update(**values)``, which redraws that figure in place for
 #: other slider values (see :func:`interactive_figure`).
@@ -397,10 +398,11 @@ def live_widget(
     it has shown costs no drawing; new pictures reuse the first one's layout, or its very
     figure when that has an update hook (:class:`LiveFigure`). In a running kernel, the
     pictures of the other values (up to :data:`PREFETCH_AHEAD`, those one step away first)
-    are drawn while the student looks (from :data:`PREFETCH_AFTER_MOVE` after the last move),
-    one at a time with a pause between them (:data:`PREFETCH_PAUSE`) in which the kernel
-    handles its messages, the panel moved last first, so a move usually finds its picture
-    ready and otherwise waits at most for the one picture being drawn (for any panel).
+    are drawn while the student looks (those one step away at once, the others from
+    :data:`PREFETCH_AFTER_MOVE` after the last move), one at a time with a pause between
+    them (:data:`PREFETCH_PAUSE`) in which the kernel handles its messages, the panel moved
+    last first, so a move usually finds its picture ready and otherwise waits at most for the
+    one picture being drawn (for any panel).
     """
     import ipywidgets as w
 
@@ -412,7 +414,7 @@ def live_widget(
     image = w.Image(format="png")
     status = w.HTML()
     cache: OrderedDict[tuple, bytes] = OrderedDict()
-    pending: list[dict[str, Any]] = []
+    pending: list[tuple[int, dict[str, Any]]] = []  # (steps away, values), nearest first
     pictures = LiveFigure(fn, dpi=dpi)
 
     def draw(kwargs: dict[str, Any]) -> bytes:
@@ -424,18 +426,27 @@ def live_widget(
         cache.move_to_end(key)
         return cache[key]
 
-    def ahead() -> bool:
-        """Draw one picture ahead; False when there is none left to draw."""
+    moved = [time.monotonic()]  # when the slider last moved (or the panel was shown)
+
+    def ahead() -> float | None:
+        """Draw one picture ahead (0.0); or the seconds until the next is due; or None when
+        there are none left. The pictures one step away are due at once (the next move is
+        likely to want one), the others once the slider has rested."""
         while pending:
-            kwargs = pending.pop(0)
+            steps, kwargs = pending[0]
             if _key(kwargs) in cache:
+                pending.pop(0)
                 continue
+            rest = PREFETCH_AFTER_MOVE - (time.monotonic() - moved[0])
+            if steps > 1 and rest > 0:
+                return rest
+            pending.pop(0)
             try:
                 draw(kwargs)
             except Exception:  # noqa: BLE001 - a failing value shows when moved to
                 pass
-            return True
-        return False
+            return 0.0
+        return None
 
     def redraw(_change: Any = None) -> None:
         t0 = time.perf_counter()
@@ -444,6 +455,7 @@ def live_widget(
         image.value = draw(kwargs)
         status.value = f"<small>{how} in {time.perf_counter() - t0:.2f} s</small>"
         pending[:] = _nearest_first(grids, kwargs)
+        moved[0] = time.monotonic()
         _draw_ahead_soon(ahead)
 
     for s in sliders.values():
@@ -455,13 +467,14 @@ def live_widget(
 # The panels with pictures to draw ahead, the one moved (or shown) last first, and the one
 # pending turn of drawing: one chain for all the panels of a kernel, so that a move waits at
 # most for one picture, whichever panel it is for, and the panel in use goes first.
-_AHEAD: list[Callable[[], bool]] = []
+_AHEAD: list[Callable[[], float | None]] = []
 _AHEAD_TIMER: list[asyncio.TimerHandle] = []
 
 
-def _draw_ahead_soon(panel: Callable[[], bool]) -> None:
-    """Put ``panel`` (which draws one picture ahead, or says it has none) first in line and
-    start the chain once the slider has rested (:data:`PREFETCH_AFTER_MOVE`)."""
+def _draw_ahead_soon(panel: Callable[[], float | None]) -> None:
+    """Put ``panel`` first in line and (re)start the chain after a pause
+    (:data:`PREFETCH_PAUSE`). ``panel()`` draws one of its pictures ahead and returns 0.0,
+    or returns the seconds until its next picture is due, or None when it has none left."""
     if panel in _AHEAD:
         _AHEAD.remove(panel)
     _AHEAD.insert(0, panel)
@@ -472,27 +485,31 @@ def _draw_ahead_soon(panel: Callable[[], bool]) -> None:
         loop = asyncio.get_running_loop()
     except RuntimeError:  # not in a kernel's event loop: draw on demand only
         return
-    _AHEAD_TIMER.append(loop.call_later(PREFETCH_AFTER_MOVE, _draw_one_ahead))
+    # Not call_soon: a kernel takes several turns of its loop to handle one message, and a
+    # picture drawn at each turn would make a move wait for several. After a pause a message
+    # that has arrived meanwhile is handled whole before the next picture, so a move waits at
+    # most for the one being drawn when it came.
+    _AHEAD_TIMER.append(loop.call_later(PREFETCH_PAUSE, _draw_one_ahead))
 
 
 def _draw_one_ahead() -> None:
     _AHEAD_TIMER.clear()
     while _AHEAD:
-        if _AHEAD[0]():
-            # Not call_soon: a kernel takes several turns of its loop to handle one message,
-            # and a picture drawn at each turn would make a move wait for several. After a
-            # pause a message that has arrived meanwhile is handled whole before the next
-            # picture, so a move waits at most for the one being drawn when it came.
-            _AHEAD_TIMER.append(
-                asyncio.get_running_loop().call_later(PREFETCH_PAUSE, _draw_one_ahead)
-            )
-            return
-        _AHEAD.pop(0)  # that panel has drawn all its pictures ahead
+        due = _AHEAD[0]()
+        if due is None:
+            _AHEAD.pop(0)  # that panel has drawn all its pictures ahead
+            continue
+        # The panel in use waits for its slider to rest; the others wait behind it.
+        delay = max(due, PREFETCH_PAUSE)
+        _AHEAD_TIMER.append(asyncio.get_running_loop().call_later(delay, _draw_one_ahead))
+        return
 
 
-def _nearest_first(grids: dict[str, list[Any]], kwargs: dict[str, Any]) -> list[dict[str, Any]]:
-    """Up to :data:`PREFETCH_AHEAD` other grid points, by steps from ``kwargs`` (the next
-    value up before the next one down)."""
+def _nearest_first(
+    grids: dict[str, list[Any]], kwargs: dict[str, Any]
+) -> list[tuple[int, dict[str, Any]]]:
+    """Up to :data:`PREFETCH_AHEAD` other grid points with their steps from ``kwargs``,
+    nearest first (the next value up before the next one down)."""
     offsets = []
     for name, values in grids.items():
         i = min(range(len(values)), key=lambda j: _distance(values[j], kwargs[name]))
@@ -503,7 +520,7 @@ def _nearest_first(grids: dict[str, list[Any]], kwargs: dict[str, Any]) -> list[
     )
     names = list(grids)
     return [
-        {n: v for n, (_, v) in zip(names, combo, strict=True)}
+        (sum(steps for steps, _ in combo), {n: v for n, (_, v) in zip(names, combo, strict=True)})
         for combo in combos[1 : PREFETCH_AHEAD + 1]
     ]
 

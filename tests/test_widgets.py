@@ -151,19 +151,19 @@ def test_live_rendering_draws_the_other_values_ahead_nearest_first_in_a_running_
         assert calls == [0.5], "the first picture is drawn at once, the others later"
         await asyncio.sleep(0)
         assert calls == [0.5], "the kernel's other work first: a pause before drawing ahead"
-        # Drawing ahead starts PREFETCH_AFTER_MOVE after the last move, and each further
-        # picture comes PREFETCH_PAUSE after the previous one ends: waits just longer than
-        # those see exactly one more picture each (next value up first).
-        first, wait = PREFETCH_AFTER_MOVE + 0.2 * PREFETCH_PAUSE, 1.2 * PREFETCH_PAUSE
-        await asyncio.sleep(first)
+        # Each picture ahead comes PREFETCH_PAUSE after the previous one ends, those one step
+        # away at once, the others once the slider has rested PREFETCH_AFTER_MOVE: waits just
+        # longer than those see exactly one more picture each (next value up first).
+        wait, rest = 1.2 * PREFETCH_PAUSE, PREFETCH_AFTER_MOVE + 0.2 * PREFETCH_PAUSE
+        await asyncio.sleep(wait)
         assert calls == [0.5, 0.75]
         await asyncio.sleep(wait)
         assert calls == [0.5, 0.75, 0.25]
         slider.value = 0.0  # a move is handled before the next picture ahead
         assert "redrawn" in status.value and calls[-1] == 0.0
         await asyncio.sleep(wait)
-        assert calls[-1] == 0.0, "nothing is drawn ahead while the slider may still be moving"
-        await asyncio.sleep(first)
+        assert calls[-1] == 0.0, "nothing far is drawn ahead while the slider may still move"
+        await asyncio.sleep(rest)
         assert calls == [0.5, 0.75, 0.25, 0.0, 1.0], "each value is drawn once"
         slider.value = 1.0
         assert "shown again" in status.value
@@ -210,14 +210,16 @@ def test_panels_share_one_chain_of_pictures_ahead_the_last_moved_first() -> None
             lambda gamma: counted(gamma, "b"), static=False, initial={"gamma": 2}, gamma=(0, 4, 1)
         )
         calls.clear()
-        rest, wait = PREFETCH_AFTER_MOVE + 0.2 * PREFETCH_PAUSE, 1.2 * PREFETCH_PAUSE
-        await asyncio.sleep(rest)
+        wait = 1.2 * PREFETCH_PAUSE
+        await asyncio.sleep(wait)
         assert calls == [("b", 3)], "one picture per pause for all panels, the newest first"
         first.children[0].value = 3  # panel a has drawn nothing ahead yet: drawn now
         assert calls[-1] == ("a", 3)
-        await asyncio.sleep(rest)
+        await asyncio.sleep(wait)
         assert calls[-1] == ("a", 4), "the panel moved last goes first"
-        for _ in range(8):
+        for _ in range(100):
+            if len(calls) == 8:
+                break
             await asyncio.sleep(wait)
         assert sorted(calls) == [("a", v) for v in range(5) if v != 2] + [
             ("b", v) for v in range(5) if v != 2
