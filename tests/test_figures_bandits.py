@@ -68,6 +68,36 @@ def test_temperature_figure_slider_extremes(temperature: float, tau_sweep: dict)
     assert sum(heights[5:]) == pytest.approx(1.0)
 
 
+@pytest.mark.parametrize(
+    ("figure", "key", "sweep_fixture"),
+    [
+        (bf.epsilon_figure, "epsilon", "eps_sweep"),
+        (bf.temperature_figure, "temperature", "tau_sweep"),
+    ],
+)
+def test_slider_figures_redrawn_in_place_match_new_figures(
+    figure, key: str, sweep_fixture: str, request: pytest.FixtureRequest
+) -> None:
+    # The live slider keeps one figure and calls its update hook (rlcourse.widgets.LiveFigure):
+    # each picture must be the one a new figure with the same layout gives, back and forth.
+    import functools
+    import io
+
+    import matplotlib.pyplot as plt
+
+    from rlcourse.widgets import FrozenLayout, LiveFigure, render_png
+
+    sweep = request.getfixturevalue(sweep_fixture)
+    fn = functools.partial(figure, sweep=sweep)
+    live, layout = LiveFigure(fn), FrozenLayout()
+    values = list(sweep)
+    for value in [values[1], values[0], values[-1], values[1]]:
+        kept = plt.imread(io.BytesIO(live.png({key: value})), format="png")
+        new = plt.imread(io.BytesIO(render_png(fn, {key: value}, layout=layout)), format="png")
+        np.testing.assert_array_equal(kept, new)
+    assert live.figure is not None, f"{figure.__name__} has an update hook"
+
+
 def test_softmax_probabilities_figure() -> None:
     fig = bf.softmax_probabilities_figure(temperatures=[0.01, 1.0, 100.0])
     assert len(fig.axes[0].get_lines()) == bf.EXAMPLE_Q.size + 1

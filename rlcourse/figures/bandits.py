@@ -13,6 +13,7 @@ Sutton & Barto (2018), *Reinforcement Learning: An Introduction*, 2nd ed., Chapt
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Mapping, Sequence
 from functools import lru_cache
 
@@ -171,16 +172,23 @@ def _highlight(
     name: str,
     colour: str,
 ) -> None:
-    for value, (reward, optimal) in sweep.items():
-        ys = (reward, 100 * optimal)
-        for ax, y in zip(axes, ys, strict=True):
-            x = np.arange(1, len(y) + 1)
+    """Style the sweep's curves (the first lines of each axes, in the sweep's order) for
+    ``chosen``: in colour, ``baseline`` dashed, the others grey."""
+    for ax in axes:
+        for value, line in zip(sweep, ax.lines, strict=False):
             if value == chosen:
-                ax.plot(x, y, color=colour, lw=1.6, label=f"{name} = {value:g}", zorder=3)
+                line.set(color=colour, lw=1.6, ls="-", label=f"{name} = {value:g}", zorder=3)
             elif baseline is not None and value == baseline:
-                ax.plot(x, y, color="0.2", lw=1.0, ls="--", label=f"{name} = {value:g}", zorder=2)
+                line.set(color="0.2", lw=1.0, ls="--", label=f"{name} = {value:g}", zorder=2)
             else:
-                ax.plot(x, y, color="0.75", lw=0.6, zorder=1)
+                line.set(color="0.75", lw=0.6, ls="-", label="_grey", zorder=1)
+
+
+def _sweep_lines(axes: Sequence[Axes], sweep: Mapping[float, Curves]) -> None:
+    """One line per value of the sweep in each axes: average reward, then % optimal."""
+    for reward, optimal in sweep.values():
+        for ax, y in zip(axes, (reward, 100 * optimal), strict=True):
+            ax.plot(np.arange(1, len(y) + 1), y)
 
 
 def epsilon_figure(epsilon: float, sweep: Mapping[float, Curves] | None = None) -> Figure:
@@ -199,22 +207,32 @@ def epsilon_figure(epsilon: float, sweep: Mapping[float, Curves] | None = None) 
     matplotlib.figure.Figure
     """
     sweep = _default_epsilon_sweep() if sweep is None else sweep
+    fig, axes = plt.subplots(1, 2, figsize=(10.4, 3.4), layout="constrained")
+    _sweep_lines(axes, sweep)
+    _curve_axes(axes, len(next(iter(sweep.values()))[0]))
+    axes[1].axhline(100.0, color="tab:red", lw=0.8, ls=":")  # the cap, placed by _show_epsilon
+    # The slider redraws this figure in place (rlcourse.widgets.UPDATE_HOOK).
+    fig.slider_update = functools.partial(_show_epsilon, fig, sweep=sweep)
+    _show_epsilon(fig, epsilon, sweep=sweep)
+    return fig
+
+
+def _show_epsilon(fig: Figure, epsilon: float, *, sweep: Mapping[float, Curves]) -> None:
+    """Highlight ``epsilon`` in a figure made by :func:`epsilon_figure`."""
     chosen = min(sweep, key=lambda e: abs(e - epsilon))
     baseline = min(sweep) if min(sweep) != chosen else None
-    fig, axes = plt.subplots(1, 2, figsize=(10.4, 3.4), layout="constrained")
+    axes = fig.axes
     _highlight(axes, sweep, chosen, baseline, r"$\varepsilon$", "tab:red")
-    n_steps = len(next(iter(sweep.values()))[0])
-    _curve_axes(axes, n_steps)
     k = 10
     # ε-greedy picks the best arm at most 1 - ε + ε/k of the time, even when it knows it.
-    axes[1].axhline(100 * (1 - chosen + chosen / k), color="tab:red", lw=0.8, ls=":")
+    cap = 100 * (1 - chosen + chosen / k)
+    axes[1].lines[len(sweep)].set_ydata([cap, cap])
     axes[0].legend(frameon=False, fontsize=9, loc="lower right")
     fig.suptitle(
         rf"$\varepsilon$-greedy, sample averages, $\varepsilon = {chosen:g}$ "
         rf"(grey: the other $\varepsilon$; dotted: cap $1-\varepsilon+\varepsilon/k$)",
         fontsize=10,
     )
-    return fig
 
 
 # ---------------------------------------------------------------- temperature slider
@@ -250,19 +268,12 @@ def temperature_figure(
     matplotlib.figure.Figure
     """
     sweep = _default_temperature_sweep() if sweep is None else sweep
-    chosen = min(sweep, key=lambda t: abs(t - temperature))
     q = np.asarray(q, dtype=float)
     fig, axes = plt.subplots(
         1, 3, figsize=(13.0, 3.4), layout="constrained", gridspec_kw={"width_ratios": [0.8, 1, 1]}
     )
     x = np.arange(q.size)
-    axes[0].bar(
-        x - 0.2,
-        softmax_probs(q, chosen),
-        width=0.4,
-        color="tab:purple",
-        label=rf"softmax, $\kappa = {chosen:g}$",
-    )
+    axes[0].bar(x - 0.2, np.zeros(q.size), width=0.4, color="tab:purple")  # see _show_temperature
     axes[0].bar(
         x + 0.2,
         epsilon_greedy_probs(q, 0.1),
@@ -274,14 +285,29 @@ def temperature_figure(
     axes[0].set_xlabel("action value $q(a)$")
     axes[0].set_ylabel(r"$\pi(a)$")
     axes[0].set_ylim(0, 1)
-    axes[0].legend(frameon=False, fontsize=8, loc="upper right")
     axes[0].set_title("selection probabilities", fontsize=10)
-    _highlight(axes[1:], sweep, chosen, None, r"$\kappa$", "tab:purple")
-    n_steps = len(next(iter(sweep.values()))[0])
-    _curve_axes(axes[1:], n_steps)
-    axes[1].legend(frameon=False, fontsize=9, loc="lower right")
+    _sweep_lines(axes[1:], sweep)
+    _curve_axes(axes[1:], len(next(iter(sweep.values()))[0]))
     axes[1].set_title("softmax on the testbed (grey: other $\\kappa$)", fontsize=10)
+    # The slider redraws this figure in place (rlcourse.widgets.UPDATE_HOOK).
+    fig.slider_update = functools.partial(_show_temperature, fig, sweep=sweep, q=q)
+    _show_temperature(fig, temperature, sweep=sweep, q=q)
     return fig
+
+
+def _show_temperature(
+    fig: Figure, temperature: float, *, sweep: Mapping[float, Curves], q: np.ndarray
+) -> None:
+    """Highlight ``temperature`` in a figure made by :func:`temperature_figure`."""
+    chosen = min(sweep, key=lambda t: abs(t - temperature))
+    axes = fig.axes
+    softmax_bars = axes[0].containers[0]
+    for bar, p in zip(softmax_bars, softmax_probs(q, chosen), strict=True):
+        bar.set_height(p)
+    softmax_bars.set_label(rf"softmax, $\kappa = {chosen:g}$")
+    axes[0].legend(frameon=False, fontsize=8, loc="upper right")
+    _highlight(axes[1:], sweep, chosen, None, r"$\kappa$", "tab:purple")
+    axes[1].legend(frameon=False, fontsize=9, loc="lower right")
 
 
 def softmax_probabilities_figure(
