@@ -70,6 +70,43 @@ def test_gamma_figure_draws_the_credit_horizon() -> None:
     assert "horizon 1/(1-γ) = 10" in fig.axes[0].get_title()
 
 
+def _fake_gamma_runs() -> dict[float, list[pg.History]]:
+    # Different curves for each discount (two runs for one of them), so that a run drawn in
+    # the colour of another discount changes the picture; training would take seconds.
+    rng = np.random.default_rng(0)
+    lengths = dict(zip(pgfig.GAMMAS, ([40], [35, 33], [30], [25]), strict=True))
+    return {
+        g: [
+            pg.History(
+                episode_returns=list(rng.uniform(10, 500, size=n)),
+                episode_lengths=list(rng.integers(10, 500, size=n)),
+            )
+            for n in ns
+        ]
+        for g, ns in lengths.items()
+    }
+
+
+def test_gamma_slider_redrawn_in_place_matches_new_figures() -> None:
+    # The live slider keeps one figure and calls its update hook (rlcourse.widgets.LiveFigure):
+    # each picture must be the one a new figure with the same layout gives, back and forth.
+    import functools
+    import io
+
+    import matplotlib.pyplot as plt
+
+    from rlcourse.widgets import FrozenLayout, LiveFigure, render_png
+
+    fn = functools.partial(pgfig.gamma_figure, data=_fake_gamma_runs())
+    live, layout = LiveFigure(fn), FrozenLayout()
+    gammas = list(pgfig.GAMMAS)
+    for gamma in [gammas[2], gammas[0], gammas[-1], gammas[1], gammas[2]]:
+        kept = plt.imread(io.BytesIO(live.png({"gamma": gamma})), format="png")
+        new = plt.imread(io.BytesIO(render_png(fn, {"gamma": gamma}, layout=layout)), format="png")
+        np.testing.assert_array_equal(kept, new)
+    assert live.figure is not None, "gamma_figure has an update hook"
+
+
 def test_reward_to_go_and_baselines_reduce_the_variance() -> None:
     out = pgfig.gradient_variance(60, pretrain_steps=1000)
     var = {k: v["variance"] for k, v in out["results"].items()}

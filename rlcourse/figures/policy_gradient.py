@@ -21,6 +21,7 @@ Williams (1992); Schulman et al. (2017), *Proximal Policy Optimization Algorithm
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 from typing import Any
 
@@ -221,31 +222,45 @@ def gamma_study(
 
 def gamma_figure(gamma: float, data: dict[float, list[pg.History]]) -> Figure:
     """Left: the weight :math:`G_t` of each step of a 500-step CartPole episode (+1 a step)
-    under ``gamma``, normalised to its maximum; right: learning curves, ``gamma``'s in colour."""
-    fig, (ax_w, ax) = plt.subplots(1, 2, figsize=(10, 3.4))
+    under ``gamma``, normalised to its maximum; right: learning curves, ``gamma``'s in colour.
+
+    Every discount of ``data`` is drawn, the chosen one in colour over the others in grey, so
+    the axes are the same for every ``gamma``; the γ slider redraws the figure in place
+    through its update hook (:data:`rlcourse.widgets.UPDATE_HOOK`).
+    """
+    fig, (ax_w, ax) = plt.subplots(1, 2, figsize=(10, 3.4), layout="constrained")
     t = np.arange(500)
     for g in data:
         w = returns_to_go(np.ones(500), g)
-        ax_w.plot(t, w / w.max(), color="C3" if g == gamma else "0.8", lw=2 if g == gamma else 1)
-    horizon = "∞" if gamma == 1 else f"{1 / (1 - gamma):.0f}"
+        ax_w.plot(t, w / w.max())
     ax_w.set(xlabel="step t", ylabel=r"$G_t / \max_t G_t$", ylim=(0, 1.05))
-    ax_w.set_title(f"credit of step t, γ = {gamma:g} (horizon 1/(1-γ) = {horizon})", fontsize=10)
-    for g, histories in data.items():
+    for histories in data.values():
         for h in histories:
-            x, y = _curve(h)
-            chosen = g == gamma
-            ax.plot(
-                x,
-                y,
-                color="C3" if chosen else "0.8",
-                lw=1.5 if chosen else 0.8,
-                zorder=3 if chosen else 1,
-            )
+            ax.plot(*_curve(h))
     ax.axhline(475, color="k", ls=":", lw=1)
     ax.set(xlabel="environment steps", ylabel="episode return (20-episode mean)", ylim=(0, 520))
-    ax.set_title(f"REINFORCE with learned baseline, γ = {gamma:g}", fontsize=10)
-    fig.tight_layout()
+    # The slider redraws this figure in place (rlcourse.widgets.UPDATE_HOOK).
+    fig.slider_update = functools.partial(_show_gamma, fig, data=data)
+    _show_gamma(fig, gamma, data=data)
     return fig
+
+
+def _show_gamma(fig: Figure, gamma: float, *, data: dict[float, list[pg.History]]) -> None:
+    """Highlight ``gamma`` in a figure made by :func:`gamma_figure`."""
+    ax_w, ax = fig.axes
+    # gamma_figure drew one weight line per discount, then every run's curve, in data's order.
+    for g, line in zip(data, ax_w.lines, strict=True):
+        chosen = g == gamma
+        line.set(color="C3" if chosen else "0.8", lw=2 if chosen else 1)
+    horizon = "∞" if gamma == 1 else f"{1 / (1 - gamma):.0f}"
+    ax_w.set_title(f"credit of step t, γ = {gamma:g} (horizon 1/(1-γ) = {horizon})", fontsize=10)
+    runs = [g for g, histories in data.items() for _ in histories]
+    for g, line in zip(runs, ax.lines, strict=False):  # the last line is the 475 threshold
+        chosen = g == gamma
+        line.set(
+            color="C3" if chosen else "0.8", lw=1.5 if chosen else 0.8, zorder=3 if chosen else 1
+        )
+    ax.set_title(f"REINFORCE with learned baseline, γ = {gamma:g}", fontsize=10)
 
 
 def plot_ppo_objective(epsilon: float = 0.2) -> Figure:
