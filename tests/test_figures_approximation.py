@@ -20,7 +20,7 @@ pytestmark = pytest.mark.usefixtures("strict_figures")
 
 @pytest.fixture(scope="module")
 def study() -> mcx.MountainCarStudy:
-    return mcx.mountain_car_experiment((0.5, 1.0), n_runs=2, n_episodes=3, seed=0)
+    return mcx.mountain_car_experiment((0.2, 0.5, 1.0), n_runs=2, n_episodes=3, seed=0)
 
 
 def test_table_memory_counts_k_to_the_d_states() -> None:
@@ -43,10 +43,30 @@ def test_plot_cost_to_go_one_panel_per_episode() -> None:
 
 def test_steps_and_alpha_slider_draw_every_value(study) -> None:
     ax = fa.plot_steps_per_episode(study)
-    assert len(ax.get_lines()) == 2
+    assert len(ax.get_lines()) == 3
     for alpha in study.alphas:
         fig = fa.alpha_figure(alpha, study)
         assert isinstance(fig, Figure)
+
+
+def test_alpha_slider_redrawn_in_place_matches_new_figures(study) -> None:
+    # The live slider keeps one figure and calls its update hook (rlcourse.widgets.LiveFigure):
+    # each picture must be the one a new figure with the same layout gives, back and forth.
+    import functools
+    import io
+
+    import matplotlib.pyplot as plt
+
+    from rlcourse.widgets import FrozenLayout, LiveFigure, render_png
+
+    fn = functools.partial(fa.alpha_figure, study=study)
+    live, layout = LiveFigure(fn), FrozenLayout()
+    low, middle, high = study.alphas
+    for alpha in [middle, low, high, middle, low]:
+        kept = plt.imread(io.BytesIO(live.png({"alpha": alpha})), format="png")
+        new = plt.imread(io.BytesIO(render_png(fn, {"alpha": alpha}, layout=layout)), format="png")
+        np.testing.assert_array_equal(kept, new)
+    assert live.figure is not None, "alpha_figure has an update hook"
 
 
 def test_plot_baird_draws_eight_weights_per_run() -> None:

@@ -18,11 +18,13 @@ Sutton & Barto (2018), *Reinforcement Learning: An Introduction*, 2nd ed., §9.5
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 
 import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
 from matplotlib.patches import Rectangle
 from numpy.typing import ArrayLike
 
@@ -39,6 +41,10 @@ __all__ = [
     "plot_tilings",
     "table_memory",
 ]
+
+# The chosen α of the slider: the colour plot_steps_per_episode gives a single α (the first
+# of the colour cycle), as the curve had when it was drawn alone over the grey ones.
+_HIGHLIGHT = "tab:blue"
 
 
 def table_memory(bins: Sequence[int], n_dims: int = 4, n_actions: int = 2) -> np.ndarray:
@@ -118,20 +124,52 @@ def plot_steps_per_episode(
 
 
 def alpha_figure(alpha: float, study: MountainCarStudy) -> Figure:
-    """The α slider's picture: one α's curve in colour over all the others in grey."""
-    fig, ax = plt.subplots(figsize=(6.0, 3.5))
-    mean = study.mean_steps()
-    episodes = np.arange(1, mean.shape[1] + 1)
-    for a, m in zip(study.alphas, mean, strict=True):
-        if a != alpha:
-            ax.plot(episodes, m, color="0.8", lw=1)
-    plot_steps_per_episode(study, [alpha], ax=ax)
-    k = study.alphas.index(alpha)
-    last = mean[k, -50:].mean()
-    ax.set_ylim(80, max(3000.0, float(mean.max()) * 1.1))
-    ax.set_title(rf"$\alpha$ = {alpha:g}/{study.n_tilings}: last 50 episodes {last:.0f} steps")
-    fig.tight_layout()
+    """The α slider's picture: one α's curve in colour over all the others in grey.
+
+    Every α of ``study`` is drawn once by :func:`plot_steps_per_episode` (Figure 10.2); the
+    chosen one is coloured, with its band of one standard error, and the mean length of its
+    last 50 episodes is the title. The y limits are those of all the curves, whichever α is
+    chosen.
+
+    Parameters
+    ----------
+    alpha : float
+        One of ``study.alphas``.
+    study : MountainCarStudy
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    fig, ax = plt.subplots(figsize=(6.0, 3.5), layout="constrained")
+    plot_steps_per_episode(study, ax=ax)
+    for band in ax.collections:  # one per α when there are several runs; one is shown
+        band.set_color(_HIGHLIGHT)
+    ax.set_ylim(80, max(3000.0, float(study.mean_steps().max()) * 1.1))
+    # One entry, the chosen α, whose label _show_alpha writes.
+    ax.legend([Line2D([], [], color=_HIGHLIGHT, lw=1.2)], [""], frameon=False)
+    # The slider redraws this figure in place (rlcourse.widgets.UPDATE_HOOK).
+    fig.slider_update = functools.partial(_show_alpha, fig, study=study)
+    _show_alpha(fig, alpha, study=study)
     return fig
+
+
+def _show_alpha(fig: Figure, alpha: float, *, study: MountainCarStudy) -> None:
+    """Highlight ``alpha`` in a figure made by :func:`alpha_figure`."""
+    ax = fig.axes[0]
+    k = study.alphas.index(alpha)
+    # plot_steps_per_episode drew one line per α in the study's order. The chosen one goes
+    # over the grey ones (zorder 2) and under the spines (2.5), as if it were drawn last.
+    for i, line in enumerate(ax.lines):
+        if i == k:
+            line.set(color=_HIGHLIGHT, lw=1.2, zorder=2.1)
+        else:
+            line.set(color="0.8", lw=1.0, zorder=2)
+    for i, band in enumerate(ax.collections):
+        band.set_visible(i == k)
+    ax.get_legend().texts[0].set_text(ax.lines[k].get_label())
+    last = study.mean_steps()[k, -50:].mean()
+    ax.set_title(rf"$\alpha$ = {alpha:g}/{study.n_tilings}: last 50 episodes {last:.0f} steps")
 
 
 def plot_baird(runs: Sequence[BairdRun]) -> Figure:
