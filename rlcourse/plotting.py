@@ -27,6 +27,7 @@ __all__ = [
     "plot_learning_curves",
     "plot_policy",
     "plot_values",
+    "update_learning_curves",
 ]
 
 # (dx, dy) in plot coordinates of actions 0 up, 1 right, 2 down, 3 left (rows grow downwards).
@@ -330,14 +331,9 @@ def plot_learning_curves(
     """
     ax = _new_axes(ax, figsize=(6.0, 3.5))
     for label, data in curves.items():
-        y = np.atleast_2d(np.asarray(data, dtype=float))
-        if smooth is not None and smooth > 1:
-            y = _moving_average(y, int(smooth))
-        xs = np.arange(1, y.shape[1] + 1) if x is None else np.asarray(x)
-        mean = y.mean(axis=0)
+        xs, mean, se = _curve_mean_se(data, smooth, x)
         (line,) = ax.plot(xs, mean, label=label, lw=1.2)
-        if y.shape[0] > 1:
-            se = y.std(axis=0, ddof=1) / np.sqrt(y.shape[0])
+        if se is not None:
             ax.fill_between(xs, mean - se, mean + se, color=line.get_color(), alpha=0.2, lw=0)
     if log:
         ax.set_yscale("log")
@@ -348,6 +344,46 @@ def plot_learning_curves(
     if curves:
         ax.legend(frameon=False)
     return ax
+
+
+def update_learning_curves(
+    ax: Axes,
+    curves: Mapping[str, ArrayLike],
+    *,
+    smooth: int | None = None,
+    x: ArrayLike | None = None,
+) -> None:
+    """Put new curves into the lines and bands :func:`plot_learning_curves` drew on ``ax``.
+
+    For a figure redrawn in place (a slider's update hook, :data:`rlcourse.widgets.UPDATE_HOOK`):
+    no artist is added or removed and the axes limits stay as they are, so ``curves`` must
+    have the labels, run counts and lengths of the curves first drawn.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        Drawn by :func:`plot_learning_curves` (its first lines and bands are the curves').
+    curves, smooth, x
+        As for :func:`plot_learning_curves`.
+    """
+    bands = iter(ax.collections)
+    for line, data in zip(ax.lines, curves.values(), strict=False):
+        xs, mean, se = _curve_mean_se(data, smooth, x)
+        line.set_data(xs, mean)
+        if se is not None:
+            next(bands).set_data(xs, mean - se, mean + se)
+
+
+def _curve_mean_se(
+    data: ArrayLike, smooth: int | None, x: ArrayLike | None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """x, mean over runs and its standard error (None for one run) of smoothed curves."""
+    y = np.atleast_2d(np.asarray(data, dtype=float))
+    if smooth is not None and smooth > 1:
+        y = _moving_average(y, int(smooth))
+    xs = np.arange(1, y.shape[1] + 1) if x is None else np.asarray(x)
+    se = y.std(axis=0, ddof=1) / np.sqrt(y.shape[0]) if y.shape[0] > 1 else None
+    return xs, y.mean(axis=0), se
 
 
 def plot_bars(

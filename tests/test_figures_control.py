@@ -71,6 +71,33 @@ def test_cliff_figure_at_slider_extremes(epsilon: float) -> None:
     fig.savefig(io.BytesIO(), format="png")
 
 
+def test_cliff_figure_redrawn_in_place_matches_new_figures() -> None:
+    # The live slider keeps one figure and calls its update hook (rlcourse.widgets.LiveFigure):
+    # each picture must be the one a new figure with the same layout gives, back and forth.
+    # Two runs of SHORT episodes: SARSA's greedy paths reach G in 0 (ε = 0.05), 2 (ε = 0.3)
+    # and 1 (ε = 0) runs, so the hook hides and shows path lines both ways.
+    import functools
+
+    import matplotlib.pyplot as plt
+
+    from rlcourse.widgets import FrozenLayout, LiveFigure, render_png
+
+    fn = functools.partial(figs.cliff_figure, n_runs=2, n_episodes=SHORT)
+    live, layout = LiveFigure(fn), FrozenLayout()
+    eps = ctl.CLIFF_EPSILONS
+    for epsilon in [eps[2], eps[-1], eps[0], eps[2]]:
+        kept = plt.imread(io.BytesIO(live.png({"epsilon": epsilon})), format="png")
+        new = plt.imread(io.BytesIO(render_png(fn, {"epsilon": epsilon}, layout=layout)))
+        np.testing.assert_array_equal(kept, new)
+        assert live.figure is not None, "cliff_figure has an update hook"
+        study = ctl.cliff_study(epsilon, 2, n_episodes=SHORT)
+        reached = sum(int(p[-1]) == 47 for d in study.values() for p in d.paths)
+        shown = [
+            ln for ln in live.figure.axes[1].lines if ln.get_visible() and len(ln.get_xdata())
+        ]
+        assert len(shown) == reached
+
+
 def test_cliff_figure_rejects_other_epsilons() -> None:
     with pytest.raises(ValueError, match="epsilon must be one of"):
         figs.cliff_figure(0.5, n_runs=1, n_episodes=SHORT)

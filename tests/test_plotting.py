@@ -95,6 +95,27 @@ def test_plot_learning_curves() -> None:
     render(ax)
 
 
+def test_update_learning_curves_draws_what_plot_learning_curves_draws() -> None:
+    # A slider's hook puts other curves into the same artists: lines and bands must be those
+    # a new plot of those curves has.
+    rng = np.random.default_rng(1)
+
+    def curves() -> dict[str, np.ndarray]:
+        return {"one run": rng.normal(size=40), "four runs": rng.normal(size=(4, 40))}
+
+    ax = plotting.plot_learning_curves(curves(), smooth=3)
+    n_artists = len(ax.get_children())
+    other = curves()
+    plotting.update_learning_curves(ax, other, smooth=3)
+    fresh = plotting.plot_learning_curves(other, smooth=3)
+    assert len(ax.get_children()) == n_artists
+    for line, expected in zip(ax.lines, fresh.lines, strict=True):
+        np.testing.assert_array_equal(line.get_xydata(), expected.get_xydata())
+    (band,), (expected,) = ax.collections, fresh.collections
+    np.testing.assert_array_equal(band.get_paths()[0].vertices, expected.get_paths()[0].vertices)
+    render(ax)
+
+
 def test_plot_bars() -> None:
     ax = plotting.plot_bars({"MC": 0.3, "TD": 0.1}, errors={"MC": 0.05}, ylabel="RMS")
     assert [t.get_text() for t in ax.get_xticklabels()] == ["MC", "TD"]

@@ -13,6 +13,7 @@ Sutton & Barto (2018), *Reinforcement Learning: An Introduction*, 2nd ed., §6.4
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Mapping, Sequence
 
 import matplotlib.pyplot as plt
@@ -24,8 +25,8 @@ from matplotlib.patches import Rectangle
 from numpy.typing import ArrayLike
 
 from rlcourse.envs.windy import WindyGridWorld
-from rlcourse.experiments.control import CLIFF_EPSILONS, cliff_study
-from rlcourse.plotting import plot_learning_curves
+from rlcourse.experiments.control import CLIFF_EPSILONS, CliffRuns, cliff_study
+from rlcourse.plotting import plot_learning_curves, update_learning_curves
 
 __all__ = [
     "cliff_figure",
@@ -64,24 +65,27 @@ def plot_cliff_paths(
     -------
     matplotlib.axes.Axes
     """
-    nrows, ncols = _CLIFF_SHAPE
     if ax is None:
         _, ax = plt.subplots(figsize=(6.0, 2.4), layout="constrained")
+    _cliff_paths_panel(ax, {m: len(runs) for m, runs in paths.items()}, title=title)
+    _show_cliff_paths(ax, paths)
+    return ax
+
+
+def _cliff_paths_panel(ax: Axes, n_runs: Mapping[str, int], *, title: str | None) -> None:
+    """The cliff grid with ``n_runs[method]`` empty path lines per method, then one legend
+    entry per method, for :func:`_show_cliff_paths` to fill."""
+    nrows, ncols = _CLIFF_SHAPE
     for c in range(1, ncols - 1):
         ax.add_patch(Rectangle((c - 0.5, 2.5), 1, 1, facecolor="0.55", edgecolor="none"))
     ax.text(5.5, 3, "the cliff (−100, back to S)", ha="center", va="center", color="white")
     ax.text(0, 3, "S", ha="center", va="center", fontweight="bold")
     ax.text(ncols - 1, 3, "G", ha="center", va="center", fontweight="bold")
-    for k, (method, runs) in enumerate(paths.items()):
-        offset = (k - (len(paths) - 1) / 2) * 0.12
-        reached = [np.asarray(p) for p in runs if len(p) and int(p[-1]) == _CLIFF_GOAL]
-        for p in reached:
-            r, c = np.divmod(p, ncols)
-            ax.plot(c + offset, r + offset, color=_COLOURS.get(method), lw=1.6, alpha=0.5)
-        ax.plot(
-            [], [], color=_COLOURS.get(method), lw=2,
-            label=f"{method}: {len(reached)}/{len(runs)} reach G",
-        )  # fmt: skip
+    for method, n in n_runs.items():
+        colour = _COLOURS.get(method)
+        for _ in range(n):  # as many lines as runs: a slider shows or hides them
+            ax.plot([], [], color=colour, lw=1.6, alpha=0.5)
+        ax.plot([], [], color=colour, lw=2, label=method)  # the legend's entry
     ax.set_xlim(-0.5, ncols - 0.5)
     ax.set_ylim(nrows - 0.5, -0.5)
     ax.set_xticks(np.arange(-0.5, ncols), minor=True)
@@ -92,7 +96,22 @@ def plot_cliff_paths(
     ax.legend(loc="lower center", bbox_to_anchor=(0.5, 1.0), ncol=2, frameon=False, fontsize=8)
     if title is not None:
         ax.set_title(title, fontsize=10, pad=22)
-    return ax
+
+
+def _show_cliff_paths(ax: Axes, paths: Mapping[str, Sequence[ArrayLike]]) -> None:
+    """Put ``paths`` into a panel made by :func:`_cliff_paths_panel` (as many runs)."""
+    ncols = _CLIFF_SHAPE[1]
+    lines, texts = iter(ax.lines), iter(ax.get_legend().get_texts())
+    for k, (method, runs) in enumerate(paths.items()):
+        offset = (k - (len(paths) - 1) / 2) * 0.12
+        reached = [np.asarray(p) for p in runs if len(p) and int(p[-1]) == _CLIFF_GOAL]
+        for i in range(len(runs)):
+            line = next(lines)
+            line.set_visible(i < len(reached))
+            r, c = np.divmod(reached[i], ncols) if i < len(reached) else ([], [])
+            line.set_data(np.asarray(c) + offset, np.asarray(r) + offset)
+        next(lines)  # the legend's entry
+        next(texts).set_text(f"{method}: {len(reached)}/{len(runs)} reach G")
 
 
 def cliff_figure(
@@ -104,7 +123,8 @@ def cliff_figure(
     ``smooth`` episodes; Sutton & Barto, Example 6.6). Middle, the greedy paths learned by each
     run. Right, the mean online return over the second half of the episodes for every ε of
     :data:`rlcourse.experiments.control.CLIFF_EPSILONS`, the chosen one marked: the gap between
-    the methods.
+    the methods. The figure carries an update hook (:data:`rlcourse.widgets.UPDATE_HOOK`) that
+    redraws it in place for another ε, with the same axes limits for every ε.
 
     Parameters
     ----------
@@ -119,10 +139,9 @@ def cliff_figure(
     -------
     matplotlib.figure.Figure
     """
-    if not any(np.isclose(epsilon, e) for e in CLIFF_EPSILONS):
-        raise ValueError(f"epsilon must be one of {CLIFF_EPSILONS}, got {epsilon}")
+    chosen = _cliff_epsilon(epsilon)
     studies = {e: cliff_study(e, n_runs, n_episodes=n_episodes) for e in CLIFF_EPSILONS}
-    data = studies[min(CLIFF_EPSILONS, key=lambda e: abs(e - epsilon))]
+    data = studies[chosen]
     fig, (ax_c, ax_p, ax_g) = plt.subplots(
         1, 3, figsize=(14.0, 3.6), layout="constrained", gridspec_kw={"width_ratios": [1, 1.5, 1]}
     )
@@ -132,15 +151,13 @@ def cliff_figure(
         smooth=smooth,
         xlabel="episode",
         ylabel="sum of rewards during episode",
-        title=f"online return, ε = {epsilon:g}",
+        title="online return",
     )
     ax_c.set_ylim(-100, 0)
     ax_c.legend(frameon=False, fontsize=8, loc="lower right")
 
-    plot_cliff_paths(
-        {m: d.paths for m, d in data.items()},
-        ax=ax_p,
-        title=f"greedy paths after {n_episodes} episodes",
+    _cliff_paths_panel(
+        ax_p, {m: n_runs for m in data}, title=f"greedy paths after {n_episodes} episodes"
     )
 
     eps = np.array(CLIFF_EPSILONS)
@@ -148,15 +165,41 @@ def cliff_figure(
     for method in data:
         late = [studies[e][method].returns[:, -late_n:].mean() for e in CLIFF_EPSILONS]
         ax_g.plot(eps, late, "o-", color=_COLOURS[method], ms=4, label=method)
-        i = int(np.argmin(np.abs(eps - epsilon)))
-        ax_g.plot(eps[i], late[i], "o", ms=10, mfc="none", mec="black")
+        ax_g.plot([], [], "o", ms=10, mfc="none", mec="black")  # placed by _show_cliff
     ax_g.axhline(-13, color="0.5", ls=":", lw=1)
     ax_g.text(0.3, -14, "optimal path: −13", ha="right", va="top", fontsize=8, color="0.4")
     ax_g.set_xlabel("ε")
     ax_g.set_ylabel(f"mean online return, episodes {n_episodes - late_n + 1}–{n_episodes}")
     ax_g.set_title("the gap grows with ε", fontsize=10)
     ax_g.legend(frameon=False, fontsize=8, loc="lower left")
+    # The slider redraws this figure in place (rlcourse.widgets.UPDATE_HOOK).
+    fig.slider_update = functools.partial(_show_cliff, fig, studies=studies, smooth=smooth)
+    _show_cliff(fig, epsilon, studies=studies, smooth=smooth)
     return fig
+
+
+def _cliff_epsilon(epsilon: float) -> float:
+    """The ε of :data:`rlcourse.experiments.control.CLIFF_EPSILONS` that ``epsilon`` names."""
+    if not any(np.isclose(epsilon, e) for e in CLIFF_EPSILONS):
+        raise ValueError(f"epsilon must be one of {CLIFF_EPSILONS}, got {epsilon}")
+    return min(CLIFF_EPSILONS, key=lambda e: abs(e - epsilon))
+
+
+def _show_cliff(
+    fig: Figure, epsilon: float, *, studies: Mapping[float, Mapping[str, CliffRuns]], smooth: int
+) -> None:
+    """Show ``epsilon``'s runs in a figure made by :func:`cliff_figure`."""
+    chosen = _cliff_epsilon(epsilon)
+    data = studies[chosen]
+    ax_c, ax_p, ax_g = fig.axes
+    update_learning_curves(ax_c, {m: d.returns for m, d in data.items()}, smooth=smooth)
+    ax_c.set_title(f"online return, ε = {chosen:g}")
+    _show_cliff_paths(ax_p, {m: d.paths for m, d in data.items()})
+    # ax_g holds per method its curve over every ε, then the ring that marks the chosen one.
+    i = CLIFF_EPSILONS.index(chosen)
+    lines = ax_g.lines[: 2 * len(data)]
+    for curve, ring in zip(lines[::2], lines[1::2], strict=True):
+        ring.set_data(*(np.asarray(xy)[[i]] for xy in curve.get_data()))
 
 
 # --------------------------------------------------------------------------------------------
