@@ -14,7 +14,8 @@ other values ahead while the kernel is idle (nearest first), lays out a panel on
 later pictures reuse the first one's axes positions, with no layout pass at all) and saves
 figures that have a layout engine without a second "tight" pass. A figure function may also
 attach an update hook (:data:`UPDATE_HOOK`) to its figure: the live rendering then keeps that
-one figure and redraws it in place for other values instead of building a new one.
+one figure and redraws it in place for other values instead of building a new one, drawing
+only the artists the hook changed over the rest (:mod:`rlcourse.blitting`).
 """
 
 from __future__ import annotations
@@ -33,6 +34,8 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
+
+from rlcourse.blitting import PartialRedraw
 
 STATIC_ENV = "RLCOURSE_STATIC_WIDGETS"
 # benchmarks/ sets this to a file path to collect how long each figure takes to redraw.
@@ -224,8 +227,10 @@ class LiveFigure:
 
     If ``fn``'s figure carries an update hook (:data:`UPDATE_HOOK`), that figure is kept
     (closed to pyplot, so that no notebook shows it) and each later picture is the same
-    figure redrawn by its hook, with the first picture's layout. Otherwise each picture is a
-    new figure, laid out like the first (:class:`FrozenLayout`).
+    figure redrawn by its hook, with the first picture's layout; only the artists the hook
+    changed are drawn again (:class:`rlcourse.blitting.PartialRedraw`), unless the picture is
+    cropped to its contents, which are then measured and drawn whole. Otherwise each picture
+    is a new figure, laid out like the first (:class:`FrozenLayout`).
     """
 
     def __init__(self, fn: Callable[..., Any], dpi: int = 90) -> None:
@@ -233,14 +238,20 @@ class LiveFigure:
         self.layout = FrozenLayout()
         self.figure: Any = None
         self.crop = False  # the kept figure is saved as its first picture was
+        self.redraw: PartialRedraw | None = None  # draws only what the hook changed
 
     def png(self, kwargs: dict[str, Any]) -> bytes:
         """The picture for ``kwargs`` as PNG bytes."""
         if self.figure is None:
             return self._draw_new(kwargs)
         start = time.perf_counter()
+        if self.redraw is not None:
+            self.redraw.before_change()
         getattr(self.figure, UPDATE_HOOK)(**kwargs)
-        png = _save_png(self.figure, self.dpi, None, crop=self.crop)
+        if self.redraw is not None:
+            png = self.redraw.png()
+        else:
+            png = _save_png(self.figure, self.dpi, None, crop=self.crop)
         _record_timing(self.fn, kwargs, time.perf_counter() - start)
         return png
 
@@ -262,6 +273,8 @@ class LiveFigure:
             # canvas, renderer and mathtext cache for every picture; one of its own is reused.
             FigureCanvasAgg(fig)
             self.figure = fig
+            if not self.crop:  # a cropped picture is measured anew each time: drawn whole
+                self.redraw = PartialRedraw(fig, self.dpi)
         _record_timing(self.fn, kwargs, time.perf_counter() - start)
         return png
 
