@@ -107,25 +107,42 @@ class CartPoleStepper(GymStepper):
         return obs
 
     def step(self, action: int) -> tuple[Any, float, bool, bool]:
-        gravity, masspole, total_mass, length, polemass_length, force_mag, tau = self.physics
         x_max, theta_max = self.thresholds
-        x, x_dot, theta, theta_dot = self.state
-        force = force_mag if action == 1 else -force_mag
-        costheta = float(np.cos(theta))
-        sintheta = float(np.sin(theta))
-        temp = (force + polemass_length * (theta_dot * theta_dot) * sintheta) / total_mass
-        thetaacc = (gravity * sintheta - costheta * temp) / (
-            length * (4.0 / 3.0 - masspole * (costheta * costheta) / total_mass)
+        theta = self.state[2]
+        self.state = x, _, theta, _ = _euler_step(
+            self.physics, *self.state, action, float(np.cos(theta)), float(np.sin(theta))
         )
-        xacc = temp - polemass_length * thetaacc * costheta / total_mass
-        x = x + tau * x_dot
-        x_dot = x_dot + tau * xacc
-        theta = theta + tau * theta_dot
-        theta_dot = theta_dot + tau * thetaacc
-        self.state = [x, x_dot, theta, theta_dot]
         terminated = x < -x_max or x > x_max or theta < -theta_max or theta > theta_max
         self.elapsed += 1
         return self.state, 1.0, terminated, self.elapsed >= self.limit
+
+
+def _euler_step(
+    physics: tuple[float, ...],
+    x: float,
+    x_dot: float,
+    theta: float,
+    theta_dot: float,
+    action: int,
+    costheta: float,
+    sintheta: float,
+) -> list[float]:
+    """``CartPoleEnv.step``'s equations of motion and Euler update on Python floats, in its
+    order of operations (Python floats are IEEE doubles, rounded as numpy's float64 are); the
+    cosine and sine come from numpy, as the environment's do."""
+    gravity, masspole, total_mass, length, polemass_length, force_mag, tau = physics
+    force = force_mag if action == 1 else -force_mag
+    temp = (force + polemass_length * (theta_dot * theta_dot) * sintheta) / total_mass
+    thetaacc = (gravity * sintheta - costheta * temp) / (
+        length * (4.0 / 3.0 - masspole * (costheta * costheta) / total_mass)
+    )
+    xacc = temp - polemass_length * thetaacc * costheta / total_mass
+    return [
+        x + tau * x_dot,
+        x_dot + tau * xacc,
+        theta + tau * theta_dot,
+        theta_dot + tau * thetaacc,
+    ]
 
 
 def fast_stepper(env: gym.Env) -> GymStepper:
@@ -170,6 +187,10 @@ class CartPoleVectorStepper(gym.vector.VectorWrapper):
     #: Up to this many copies, the physics runs on Python floats (fewer, cheaper operations
     #: than numpy's calls on short arrays), beyond it on the arrays.
     FLOAT_LOOP_UP_TO = 16
+
+    def __init__(self, env: gym.vector.VectorEnv) -> None:
+        super().__init__(env)
+        self.physics = tuple(float(getattr(env, k)) for k in _CARTPOLE_CONSTANTS)
 
     def step(
         self, actions: np.ndarray
@@ -216,28 +237,22 @@ class CartPoleVectorStepper(gym.vector.VectorWrapper):
         return state, terminated
 
     def _physics_floats(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        # Python floats are IEEE doubles like numpy's float64, and +, -, *, / round the same:
-        # the same numbers as _physics_arrays; cos and sin stay numpy's (on the whole row).
-        e = self.env
-        fm, pml, mass, mp = e.force_mag, e.polemass_length, e.total_mass, e.masspole
-        g, length, tau = e.gravity, e.length, e.tau
+        # The same numbers as _physics_arrays, copy by copy (see _euler_step); cos and sin
+        # stay numpy's, on the whole row.
+        e, physics = self.env, self.physics
         x_max, theta_max = e.x_threshold, e.theta_threshold_radians
         cos, sin = np.cos(e.state[2]).tolist(), np.sin(e.state[2]).tolist()
-        xs, x_dots, thetas, theta_dots, terminated = [], [], [], [], []
-        for x, x_dot, theta, theta_dot, a, c, s in zip(
-            *e.state.tolist(), actions.tolist(), cos, sin, strict=True
-        ):
-            force = fm if a == 1 else -fm
-            temp = (force + pml * (theta_dot * theta_dot) * s) / mass
-            thetaacc = (g * s - c * temp) / (length * (4.0 / 3.0 - mp * (c * c) / mass))
-            xacc = temp - pml * thetaacc * c / mass
-            x, theta = x + tau * x_dot, theta + tau * theta_dot
-            xs.append(x)
-            x_dots.append(x_dot + tau * xacc)
-            thetas.append(theta)
-            theta_dots.append(theta_dot + tau * thetaacc)
-            terminated.append(x < -x_max or x > x_max or theta < -theta_max or theta > theta_max)
-        return np.array((xs, x_dots, thetas, theta_dots)), np.array(terminated)
+        rows = [
+            _euler_step(physics, x, x_dot, theta, theta_dot, a, c, s)
+            for x, x_dot, theta, theta_dot, a, c, s in zip(
+                *e.state.tolist(), actions.tolist(), cos, sin, strict=True
+            )
+        ]
+        terminated = [
+            x < -x_max or x > x_max or theta < -theta_max or theta > theta_max
+            for x, _, theta, _ in rows
+        ]
+        return np.array(tuple(zip(*rows, strict=True))), np.array(terminated)
 
 
 def fast_vector_env(envs: gym.vector.VectorEnv) -> gym.vector.VectorEnv:
