@@ -13,20 +13,26 @@ and 4.1 (the grid-world pictures imitated here).
 from __future__ import annotations
 
 from collections.abc import Mapping
+from dataclasses import dataclass
 from typing import Any
 
 import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.axes import Axes
+from matplotlib.image import AxesImage
 from matplotlib.patches import FancyArrowPatch, Rectangle
+from matplotlib.text import Annotation, Text
 from numpy.typing import ArrayLike
 
 __all__ = [
+    "GridPanel",
+    "gridworld_panel",
     "plot_bars",
     "plot_gridworld",
     "plot_learning_curves",
     "plot_policy",
     "plot_values",
+    "update_gridworld",
     "update_learning_curves",
 ]
 
@@ -107,18 +113,102 @@ def plot_gridworld(
     Returns
     -------
     matplotlib.axes.Axes
+
+    See Also
+    --------
+    gridworld_panel, update_gridworld : the same picture in two steps, for a slider that
+        changes values and policy in place.
+    """
+    (nrows, ncols), _, terminal = _grid_layout(env_or_shape)
+    ax = _new_axes(ax, figsize=(0.8 * ncols + 0.6, 0.8 * nrows + 0.6))
+    # Only the arrows this policy shows are built: a still picture has no others to hide.
+    arrows = None if policy is None else _best_actions(policy, nrows * ncols, terminal)
+    panel = gridworld_panel(
+        env_or_shape,
+        ax=ax,
+        values=values,
+        arrows=arrows,
+        special=special,
+        cmap=cmap,
+        colorbar=colorbar,
+        vmin=vmin,
+        vmax=vmax,
+    )
+    update_gridworld(panel, values=values, policy=policy, fmt=fmt, vmin=vmin, vmax=vmax)
+    if title is not None:
+        ax.set_title(title)
+    return ax
+
+
+@dataclass
+class GridPanel:
+    """The artists of a grid-world panel that :func:`update_gridworld` changes in place.
+
+    Attributes
+    ----------
+    ax : matplotlib.axes.Axes
+    shape : (nrows, ncols)
+    terminal : tuple of int
+        Terminal states (they never get an arrow).
+    image : matplotlib.image.AxesImage or None
+        The value heatmap.
+    texts : list of matplotlib.text.Text
+        The printed values, one per cell in row-major order (empty without a heatmap).
+    arrows : dict of (state, action) to matplotlib.text.Annotation
+        The policy arrows built, shown or hidden by the policy.
+    """
+
+    ax: Axes
+    shape: tuple[int, int]
+    terminal: tuple[int, ...]
+    image: AxesImage | None
+    texts: list[Text]
+    arrows: dict[tuple[int, int], Annotation]
+
+
+def gridworld_panel(
+    env_or_shape: Any,
+    *,
+    ax: Axes | None = None,
+    values: ArrayLike | None = None,
+    arrows: ArrayLike | None = None,
+    special: bool = True,
+    cmap: str = "RdYlGn",
+    colorbar: bool = False,
+    vmin: float | None = None,
+    vmax: float | None = None,
+) -> GridPanel:
+    """Build the artists of :func:`plot_gridworld` once; :func:`update_gridworld` fills them.
+
+    A slider that changes values or policy (:data:`rlcourse.widgets.UPDATE_HOOK`) then changes
+    existing artists only (image data, texts, arrow visibility), and the axes limits stay: the
+    partial redraw (:mod:`rlcourse.blitting`) draws them over a background drawn once. The
+    artists are created in :func:`plot_gridworld`'s order (heatmap, value texts, special
+    states, arrows row-major by state then action, grid lines), so the pictures are its own.
+
+    Parameters
+    ----------
+    env_or_shape, ax, special, cmap, colorbar
+        As for :func:`plot_gridworld`.
+    values : array_like, shape (S,) or (nrows, ncols), optional
+        Build a heatmap (with these first values and colour scale) and the value texts (empty
+        until :func:`update_gridworld` writes them).
+    arrows : array_like of bool, shape (S, A), optional
+        The state-action pairs to build an arrow for (all of them, say, when the number of
+        optimal actions changes from one frame to the next).
+    vmin, vmax : float, optional
+        As for :func:`plot_gridworld`: the first colour scale.
+
+    Returns
+    -------
+    GridPanel
     """
     (nrows, ncols), jumps, terminal = _grid_layout(env_or_shape)
     ax = _new_axes(ax, figsize=(0.8 * ncols + 0.6, 0.8 * nrows + 0.6))
-    S = nrows * ncols
-
+    image, texts = None, []
     if values is not None:
         grid = np.asarray(values, dtype=float).reshape(nrows, ncols)
-        lo = float(np.nanmin(grid)) if vmin is None else float(vmin)
-        hi = float(np.nanmax(grid)) if vmax is None else float(vmax)
-        if hi <= lo:
-            # A constant array (v_0 = 0, say) would take the darkest colour; centre it instead.
-            lo, hi = lo - 1.0, hi + 1.0
+        lo, hi = _value_range(grid, vmin, vmax)
         image = ax.imshow(
             grid,
             cmap=cmap,
@@ -129,82 +219,26 @@ def plot_gridworld(
         )
         if colorbar:
             ax.figure.colorbar(image, ax=ax, shrink=0.8)
-        for (r, c), v in np.ndenumerate(grid):
-            # Dark text on the pale middle of a diverging map, light text on its dark ends.
-            shade = float(np.clip((v - lo) / (hi - lo), 0.0, 1.0))
-            colour = "white" if abs(shade - 0.5) > 0.38 else "black"
-            y = r - 0.22 if policy is not None else r
-            size = 7 if policy is not None else 9
-            ax.text(c, y, fmt.format(v), ha="center", va="center", fontsize=size, color=colour)
+        # Above the cell's arrows when there are arrows, smaller so that both fit.
+        y_shift, size = (0.22, 7) if arrows is not None else (0.0, 9)
+        texts = [
+            ax.text(c, r - y_shift, "", ha="center", va="center", fontsize=size)
+            for r in range(nrows)
+            for c in range(ncols)
+        ]
 
     if special:
-        for s in terminal:
-            r, c = divmod(s, ncols)
-            ax.add_patch(
-                Rectangle((c - 0.5, r - 0.5), 1, 1, facecolor="0.6", edgecolor="none", zorder=1.5)
-            )
-        for letter, (source, (target, reward)) in zip(
-            _LETTERS, sorted(jumps.items()), strict=False
-        ):
-            (r0, c0), (r1, c1) = source, target
-            ax.text(
-                c0 - 0.42,
-                r0 - 0.42,
-                letter,
-                ha="left",
-                va="top",
-                fontsize=9,
-                fontweight="bold",
-                zorder=3,
-            )
-            ax.text(
-                c1 - 0.42,
-                r1 - 0.42,
-                letter + "'",
-                ha="left",
-                va="top",
-                fontsize=9,
-                fontweight="bold",
-                zorder=3,
-            )
-            ax.add_patch(
-                FancyArrowPatch(
-                    (c0 + 0.15, r0 + 0.3),
-                    (c1 + 0.15, r1 - 0.3),
-                    connectionstyle="arc3,rad=-0.3",
-                    arrowstyle="-|>",
-                    mutation_scale=10,
-                    color="tab:blue",
-                    alpha=0.8,
-                    lw=1.2,
-                    zorder=3,
-                )
-            )
-            # In the source cell's corner, clear of the value printed in the middle.
-            ax.text(
-                c0 + 0.42,
-                r0 - 0.42,
-                f"{reward:+g}",
-                ha="right",
-                va="top",
-                fontsize=8,
-                color="tab:blue",
-                fontweight="bold",
-                zorder=3,
-            )
+        _draw_special_states(ax, ncols, jumps, terminal)
 
-    if policy is not None:
-        pi = np.asarray(policy, dtype=float)
-        if pi.shape[0] != S or pi.ndim != 2 or pi.shape[1] > len(_ARROW_XY):
-            raise ValueError(f"policy must have shape ({S}, A <= 4), got {pi.shape}")
-        best = pi >= pi.max(axis=1, keepdims=True) - 1e-9
-        best[list(terminal)] = False
+    built: dict[tuple[int, int], Annotation] = {}
+    if arrows is not None:
+        wanted = np.asarray(arrows, dtype=bool)
         centre_dy = 0.12 if values is not None else 0.0
         length = 0.3
-        for s, a in zip(*np.nonzero(best), strict=True):
+        for s, a in zip(*np.nonzero(wanted), strict=True):
             r, c = divmod(int(s), ncols)
             dx, dy = _ARROW_XY[a] * length
-            ax.annotate(
+            built[int(s), int(a)] = ax.annotate(
                 "",
                 xy=(c + dx, r + centre_dy + dy),
                 xytext=(c, r + centre_dy),
@@ -225,9 +259,137 @@ def plot_gridworld(
     for y in range(nrows + 1):
         ax.axhline(y - 0.5, color="0.3", lw=0.8, zorder=2)
     ax.set_aspect("equal")
+    return GridPanel(ax, (nrows, ncols), terminal, image, texts, built)
+
+
+def update_gridworld(
+    panel: GridPanel,
+    *,
+    values: ArrayLike | None = None,
+    policy: ArrayLike | None = None,
+    fmt: str = "{:.1f}",
+    vmin: float | None = None,
+    vmax: float | None = None,
+    title: str | None = None,
+) -> None:
+    """Show ``values`` and ``policy`` in a panel built by :func:`gridworld_panel`, in place.
+
+    No artist is added or removed and the axes limits stay as they are.
+
+    Parameters
+    ----------
+    panel : GridPanel
+    values : array_like, shape (S,) or (nrows, ncols), optional
+        New values for the heatmap and texts (the panel must have been built with values).
+    policy : array_like, shape (S, A), optional
+        The arrows of the actions of maximal probability are shown, the others hidden (each
+        shown arrow must have been built).
+    fmt, vmin, vmax, title
+        As for :func:`plot_gridworld`.
+
+    Raises
+    ------
+    ValueError
+        If the panel lacks the heatmap or an arrow that ``values`` or ``policy`` needs.
+    """
+    nrows, ncols = panel.shape
+    if values is not None:
+        if panel.image is None:
+            raise ValueError("the panel was built without values")
+        grid = np.asarray(values, dtype=float).reshape(nrows, ncols)
+        lo, hi = _value_range(grid, vmin, vmax)
+        panel.image.set_data(grid)
+        panel.image.set_clim(lo, hi)
+        for text, v in zip(panel.texts, grid.ravel(), strict=True):
+            # Dark text on the pale middle of a diverging map, light text on its dark ends.
+            shade = float(np.clip((v - lo) / (hi - lo), 0.0, 1.0))
+            text.set_text(fmt.format(v))
+            text.set_color("white" if abs(shade - 0.5) > 0.38 else "black")
+    if policy is not None:
+        best = _best_actions(policy, nrows * ncols, panel.terminal)
+        missing = [sa for sa in zip(*np.nonzero(best), strict=True) if sa not in panel.arrows]
+        if missing:
+            raise ValueError(f"the panel has no arrow for (state, action) {missing[0]}")
+        for (s, a), arrow in panel.arrows.items():
+            arrow.set_visible(bool(best[s, a]))
     if title is not None:
-        ax.set_title(title)
-    return ax
+        panel.ax.set_title(title)
+
+
+def _value_range(grid: np.ndarray, vmin: float | None, vmax: float | None) -> tuple[float, float]:
+    """The colour scale of a heatmap: ``vmin``/``vmax`` or the values' range, widened if flat."""
+    lo = float(np.nanmin(grid)) if vmin is None else float(vmin)
+    hi = float(np.nanmax(grid)) if vmax is None else float(vmax)
+    if hi <= lo:
+        # A constant array (v_0 = 0, say) would take the darkest colour; centre it instead.
+        lo, hi = lo - 1.0, hi + 1.0
+    return lo, hi
+
+
+def _best_actions(policy: ArrayLike, n_states: int, terminal: tuple[int, ...]) -> np.ndarray:
+    """Boolean (S, A): the actions of maximal probability (ties all), none in terminal states."""
+    pi = np.asarray(policy, dtype=float)
+    if pi.shape[0] != n_states or pi.ndim != 2 or pi.shape[1] > len(_ARROW_XY):
+        raise ValueError(f"policy must have shape ({n_states}, A <= 4), got {pi.shape}")
+    best = pi >= pi.max(axis=1, keepdims=True) - 1e-9
+    best[list(terminal)] = False
+    return best
+
+
+def _draw_special_states(ax: Axes, ncols: int, jumps: dict, terminal: tuple[int, ...]) -> None:
+    """Shade terminal states; label jumps A -> A', B -> B', ... with an arrow and reward."""
+    for s in terminal:
+        r, c = divmod(s, ncols)
+        ax.add_patch(
+            Rectangle((c - 0.5, r - 0.5), 1, 1, facecolor="0.6", edgecolor="none", zorder=1.5)
+        )
+    for letter, (source, (target, reward)) in zip(_LETTERS, sorted(jumps.items()), strict=False):
+        (r0, c0), (r1, c1) = source, target
+        ax.text(
+            c0 - 0.42,
+            r0 - 0.42,
+            letter,
+            ha="left",
+            va="top",
+            fontsize=9,
+            fontweight="bold",
+            zorder=3,
+        )
+        ax.text(
+            c1 - 0.42,
+            r1 - 0.42,
+            letter + "'",
+            ha="left",
+            va="top",
+            fontsize=9,
+            fontweight="bold",
+            zorder=3,
+        )
+        ax.add_patch(
+            FancyArrowPatch(
+                (c0 + 0.15, r0 + 0.3),
+                (c1 + 0.15, r1 - 0.3),
+                connectionstyle="arc3,rad=-0.3",
+                arrowstyle="-|>",
+                mutation_scale=10,
+                color="tab:blue",
+                alpha=0.8,
+                lw=1.2,
+                zorder=3,
+            )
+        )
+        # In the source cell's corner, clear of the value printed in the middle.
+        ax.text(
+            c0 + 0.42,
+            r0 - 0.42,
+            f"{reward:+g}",
+            ha="right",
+            va="top",
+            fontsize=8,
+            color="tab:blue",
+            fontweight="bold",
+            zorder=3,
+        )
 
 
 def plot_values(

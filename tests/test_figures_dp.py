@@ -166,6 +166,11 @@ def test_gamma_figure_redrawn_in_place_matches_a_new_figure() -> None:
         new = plt.imread(io.BytesIO(render_png(fn, {"gamma": gamma}, layout=layout)), format="png")
         np.testing.assert_array_equal(kept, new)
     assert live.figure is not None, "gamma_figure has an update hook"
+    # The hook changes the grids' artists in place (no ax.clear(), which resets the axis):
+    # the partial redraw then draws them over the background instead of both grid axes whole.
+    assert live.redraw is not None and not any(
+        ax in live.redraw.moving for ax in live.figure.axes[:2]
+    )
 
 
 def test_gamma_figure_default_sweep() -> None:

@@ -128,3 +128,41 @@ def test_value_colour_scale_can_be_fixed_and_constant_arrays_are_neutral() -> No
     ax = plotting.plot_gridworld((2, 2), values=np.arange(4.0), vmin=-10, vmax=10)
     assert ax.images[0].get_clim() == (-10.0, 10.0)
     plt.close("all")
+
+
+def test_update_gridworld_draws_what_plot_gridworld_draws() -> None:
+    # A slider's hook builds the panels once (every arrow, shown or hidden by the policy) and
+    # puts each frame's values and policy into them: the pictures must be plot_gridworld's.
+    env = GridWorld.example_3_5()
+    solutions = []
+    for gamma in (0.0, 0.9):
+        mdp = TabularMDP.from_env(env, gamma=gamma)
+        V, _ = value_iteration(mdp)
+        solutions.append((V, greedy_policy(q_from_v(mdp, V), atol=1e-6, ties="uniform")))
+
+    def pixels(fig) -> np.ndarray:
+        buffer = io.BytesIO()
+        fig.savefig(buffer, format="png", dpi=60)
+        return plt.imread(io.BytesIO(buffer.getvalue()), format="png")
+
+    fig, (ax_v, ax_pi) = plt.subplots(1, 2, figsize=(6.0, 3.0))
+    grid_v = plotting.gridworld_panel(env, ax=ax_v, values=np.zeros(25))
+    grid_pi = plotting.gridworld_panel(env, ax=ax_pi, arrows=np.ones((25, 4), dtype=bool))
+    n_artists = [len(ax.get_children()) for ax in (ax_v, ax_pi)]
+    limits = [(ax.get_xlim(), ax.get_ylim()) for ax in (ax_v, ax_pi)]
+    for V, policy in (*solutions, solutions[0]):
+        plotting.update_gridworld(grid_v, values=V, title="v")
+        plotting.update_gridworld(grid_pi, policy=policy, title="pi")
+        fresh, (new_v, new_pi) = plt.subplots(1, 2, figsize=(6.0, 3.0))
+        plotting.plot_gridworld(env, ax=new_v, values=V, title="v")
+        plotting.plot_gridworld(env, ax=new_pi, policy=policy, title="pi")
+        np.testing.assert_array_equal(pixels(fig), pixels(fresh))
+        assert sum(a.get_visible() for a in grid_pi.arrows.values()) == n_policy_arrows(new_pi)
+        assert [len(ax.get_children()) for ax in (ax_v, ax_pi)] == n_artists
+        assert [(ax.get_xlim(), ax.get_ylim()) for ax in (ax_v, ax_pi)] == limits
+        plt.close(fresh)
+    with pytest.raises(ValueError, match="without values"):
+        plotting.update_gridworld(grid_pi, values=solutions[0][0])
+    few = plotting.gridworld_panel(env, arrows=np.eye(4, dtype=bool)[np.zeros(25, dtype=int)])
+    with pytest.raises(ValueError, match="no arrow"):
+        plotting.update_gridworld(few, policy=solutions[1][1])

@@ -27,7 +27,7 @@ from numpy.typing import ArrayLike
 
 from rlcourse.envs.gridworld import GridWorld
 from rlcourse.experiments.dp import GAMMAS, OptimalSolution, gamma_sweep
-from rlcourse.plotting import plot_gridworld
+from rlcourse.plotting import GridPanel, gridworld_panel, plot_gridworld, update_gridworld
 
 __all__ = [
     "FROZENLAKE_TO_GRID",
@@ -351,9 +351,17 @@ def gamma_figure(gamma: float, sweep: Mapping[float, OptimalSolution] | None = N
     ax.set_title("value per step, all discounts")
     ax.set_ylim(-0.3, 10.5)
     ax.legend(frameon=False, fontsize=8)
+    # The grids are built once, with an arrow for every state and action: the number of
+    # optimal actions changes with γ, and the slider only shows or hides them.
+    S, A = env.n_states, int(env.action_space.n)
+    grids = (
+        gridworld_panel(env, ax=axes[0], values=np.zeros(S)),
+        gridworld_panel(env, ax=axes[1], arrows=np.ones((S, A), dtype=bool)),
+    )
+    axes[1].set_title(r"$\pi_*$ (all optimal actions)")
     # The slider redraws this figure in place (rlcourse.widgets.UPDATE_HOOK).
-    fig.slider_update = functools.partial(_show_gamma, fig, sweep=sweep, env=env)
-    _show_gamma(fig, gamma, sweep=sweep, env=env)
+    fig.slider_update = functools.partial(_show_gamma, fig, sweep=sweep, grids=grids)
+    _show_gamma(fig, gamma, sweep=sweep, grids=grids)
     return fig
 
 
@@ -361,19 +369,22 @@ _TRACKED_STATES = {"A (0, 1)": 1, "B (0, 3)": 3, "corner (4, 4)": 24}
 
 
 def _show_gamma(
-    fig: Figure, gamma: float, *, sweep: Mapping[float, OptimalSolution], env: GridWorld
+    fig: Figure,
+    gamma: float,
+    *,
+    sweep: Mapping[float, OptimalSolution],
+    grids: tuple[GridPanel, GridPanel],
 ) -> None:
-    """Draw the solution for ``gamma`` into a figure made by :func:`gamma_figure`."""
+    """Show the solution for ``gamma`` in a figure made by :func:`gamma_figure`."""
     gamma = min(sweep, key=lambda g: abs(g - gamma))
     V, policy = sweep[gamma].V, sweep[gamma].policy
-    ax_v, ax_pi, ax = fig.axes[:3]
-    # The two grids are drawn anew in their axes (the arrows differ in number from one
-    # discount to the next); the figure, its layout and the third panel stay.
-    ax_v.clear()
-    ax_pi.clear()
+    grid_v, grid_pi = grids
+    ax = fig.axes[2]
+    # Existing artists only, and the same limits for every γ: the live panel redraws just
+    # these over its background (rlcourse.blitting), not both grid axes whole.
     fmt = "{:.1f}" if V.max() < 100 else "{:.0f}"
-    plot_gridworld(env, ax=ax_v, values=V, fmt=fmt, title=rf"$v_*$, $\gamma = {gamma:g}$")
-    plot_gridworld(env, ax=ax_pi, policy=policy, title=r"$\pi_*$ (all optimal actions)")
+    update_gridworld(grid_v, values=V, fmt=fmt, title=rf"$v_*$, $\gamma = {gamma:g}$")
+    update_gridworld(grid_pi, policy=policy)
     markers = ax.lines[1 : 2 * len(_TRACKED_STATES) : 2]
     for marker, s in zip(markers, _TRACKED_STATES.values(), strict=True):
         marker.set_data([gamma], [(1 - gamma) * V[s]])
