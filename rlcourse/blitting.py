@@ -22,25 +22,14 @@ The picture is the one a full draw gives:
 
 from __future__ import annotations
 
-from collections.abc import Generator, Iterator
-from typing import Any, TypeVar
-
-T = TypeVar("T")
+from collections.abc import Iterator
+from typing import Any
 
 #: Backgrounds drawn after which a figure is drawn whole on every move: a hook that changes
 #: different artists on each move (it adds new ones, say) would need a background each time.
 MAX_BACKGROUNDS = 4
 #: zlib level of the pictures' PNG (Pillow's default is 6).
 PNG_COMPRESSION = 3
-
-
-def finish(steps: Generator[None, None, T]) -> T:
-    """Run ``steps`` (a computation that pauses by yielding) to its end; its result."""
-    while True:
-        try:
-            next(steps)
-        except StopIteration as done:
-            return done.value
 
 
 def _tree(artist: Any) -> Iterator[Any]:
@@ -94,12 +83,6 @@ class PartialRedraw:
 
     def png(self) -> bytes:
         """The figure as it is now, as PNG bytes."""
-        return finish(self.png_steps())
-
-    def png_steps(self) -> Generator[None, None, bytes]:
-        """:meth:`png` in steps: it pauses (yields) after each artist drawn, and returns the
-        picture. Whatever changes the figure in a pause must not let the steps go on (the
-        live rendering abandons them)."""
         changed = self._changed_artists()
         if changed is None or self.backgrounds >= MAX_BACKGROUNDS:
             return self._full_draw()
@@ -109,14 +92,12 @@ class PartialRedraw:
         if self.background is None or (moving - self.moving) & self.known:
             self.moving = moving
             self._draw_background()
-            yield
         self.moving = moving
         canvas = self.fig.canvas
         canvas.restore_region(self.background)
         renderer = canvas.get_renderer()
         for artist in self._moving_in_order():
             artist.draw(renderer)
-            yield
         return self._encode()
 
     def _changed_artists(self) -> set[Any] | None:

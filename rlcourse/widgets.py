@@ -30,12 +30,12 @@ import os
 import time
 import uuid
 from collections import OrderedDict
-from collections.abc import Callable, Generator, Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
 
-from rlcourse.blitting import PartialRedraw, finish
+from rlcourse.blitting import PartialRedraw
 
 STATIC_ENV = "RLCOURSE_STATIC_WIDGETS"
 # benchmarks/ sets this to a file path to collect how long each figure takes to redraw.
@@ -239,40 +239,19 @@ class LiveFigure:
         self.figure: Any = None
         self.crop = False  # the kept figure is saved as its first picture was
         self.redraw: PartialRedraw | None = None  # draws only what the hook changed
-        self.begun = 0  # pictures begun: a picture drawn in steps gives up if another begins
 
     def png(self, kwargs: dict[str, Any]) -> bytes:
         """The picture for ``kwargs`` as PNG bytes."""
-        png = finish(self.png_steps(kwargs))
-        if png is None:  # cannot happen: no other picture can begin while this one runs
-            raise RuntimeError("a picture was begun while another was drawn")
-        return png
-
-    def png_steps(self, kwargs: dict[str, Any]) -> Generator[None, None, bytes | None]:
-        """:meth:`png` in steps, pausing (yielding) between the artists a kept figure redraws
-        (:meth:`rlcourse.blitting.PartialRedraw.png_steps`); other pictures are one step.
-        Returns the picture, or None when another picture of this panel was begun during a
-        pause (it changed the figure, so these steps were given up)."""
-        self.begun += 1
         if self.figure is None:
             return self._draw_new(kwargs)
-        mine, start = self.begun, time.perf_counter()
-        if self.redraw is None:
-            getattr(self.figure, UPDATE_HOOK)(**kwargs)
-            png = _save_png(self.figure, self.dpi, None, crop=self.crop)
-        else:
+        start = time.perf_counter()
+        if self.redraw is not None:
             self.redraw.before_change()
-            getattr(self.figure, UPDATE_HOOK)(**kwargs)
-            steps = self.redraw.png_steps()
-            while True:
-                try:
-                    next(steps)
-                except StopIteration as done:
-                    png = done.value
-                    break
-                yield
-                if self.begun != mine:
-                    return None
+        getattr(self.figure, UPDATE_HOOK)(**kwargs)
+        if self.redraw is not None:
+            png = self.redraw.png()
+        else:
+            png = _save_png(self.figure, self.dpi, None, crop=self.crop)
         _record_timing(self.fn, kwargs, time.perf_counter() - start)
         return png
 
@@ -435,10 +414,8 @@ def live_widget(
     are drawn while the student looks (those one step away at once, the others from
     :data:`PREFETCH_AFTER_MOVE` after the last move), one at a time with a pause between
     them (:data:`PREFETCH_PAUSE`) in which the kernel handles its messages, the panel moved
-    last first. A kept figure's picture is drawn ahead artist by artist, the kernel handling
-    its messages in between; a move gives up the picture half drawn. So a move usually finds
-    its picture ready and otherwise waits at most for one artist of a kept figure, or for
-    one whole picture of a figure without an update hook (for any panel).
+    last first, so a move usually finds its picture ready and otherwise waits at most for the
+    one picture being drawn (for any panel).
     """
     import ipywidgets as w
 
@@ -453,29 +430,21 @@ def live_widget(
     pending: list[tuple[int, dict[str, Any]]] = []  # (steps away, values), nearest first
     pictures = LiveFigure(fn, dpi=dpi)
 
-    def keep(key: tuple, png: bytes) -> None:
-        cache[key] = png
-        if len(cache) > LIVE_CACHE_SIZE:
-            cache.popitem(last=False)
-
     def draw(kwargs: dict[str, Any]) -> bytes:
         key = _key(kwargs)
         if key not in cache:
-            keep(key, pictures.png(kwargs))
+            cache[key] = pictures.png(kwargs)
+            if len(cache) > LIVE_CACHE_SIZE:
+                cache.popitem(last=False)
         cache.move_to_end(key)
         return cache[key]
 
-    def draw_ahead(kwargs: dict[str, Any]) -> Generator[None, None, None]:
-        png = yield from pictures.png_steps(kwargs)
-        if png is not None:
-            keep(_key(kwargs), png)
-
     moved = [time.monotonic()]  # when the slider last moved (or the panel was shown)
 
-    def ahead() -> float | Generator[None, None, None] | None:
-        """The next picture to draw ahead, as steps to run; or the seconds until the next is
-        due; or None when there are none left. The pictures one step away are due at once
-        (the next move is likely to want one), the others once the slider has rested."""
+    def ahead() -> float | None:
+        """Draw one picture ahead (0.0); or the seconds until the next is due; or None when
+        there are none left. The pictures one step away are due at once (the next move is
+        likely to want one), the others once the slider has rested."""
         while pending:
             steps, kwargs = pending[0]
             if _key(kwargs) in cache:
@@ -485,7 +454,11 @@ def live_widget(
             if steps > 1 and rest > 0:
                 return rest
             pending.pop(0)
-            return draw_ahead(kwargs)
+            try:
+                draw(kwargs)
+            except Exception:  # noqa: BLE001 - a failing value shows when moved to
+                pass
+            return 0.0
         return None
 
     def redraw(_change: Any = None) -> None:
@@ -504,68 +477,44 @@ def live_widget(
     return w.VBox([*sliders.values(), image, status])
 
 
-# The panels with pictures to draw ahead, the one moved (or shown) last first, the pending turn
-# of drawing and the picture being drawn ahead: one chain for all the panels of a kernel, so
-# that a move waits at most for one step of one picture, whichever panel it is for, and the
-# panel in use goes first.
-_AHEAD: list[Callable[[], float | Generator[None, None, None] | None]] = []
+# The panels with pictures to draw ahead, the one moved (or shown) last first, and the one
+# pending turn of drawing: one chain for all the panels of a kernel, so that a move waits at
+# most for one picture, whichever panel it is for, and the panel in use goes first.
+_AHEAD: list[Callable[[], float | None]] = []
 _AHEAD_TIMER: list[asyncio.TimerHandle] = []
-_AHEAD_STEPS: list[Generator[None, None, None]] = []
 
 
-def _draw_ahead_soon(panel: Callable[[], float | Generator[None, None, None] | None]) -> None:
+def _draw_ahead_soon(panel: Callable[[], float | None]) -> None:
     """Put ``panel`` first in line and (re)start the chain after a pause
-    (:data:`PREFETCH_PAUSE`). ``panel()`` returns its next picture to draw ahead (steps to
-    run), or the seconds until that is due, or None when it has none left."""
+    (:data:`PREFETCH_PAUSE`). ``panel()`` draws one of its pictures ahead and returns 0.0,
+    or returns the seconds until its next picture is due, or None when it has none left."""
     if panel in _AHEAD:
         _AHEAD.remove(panel)
     _AHEAD.insert(0, panel)
     for handle in _AHEAD_TIMER:
         handle.cancel()  # a move restarts the pause
     _AHEAD_TIMER.clear()
-    for steps in _AHEAD_STEPS:
-        steps.close()  # a picture half drawn ahead is begun again later, if still wanted
-    _AHEAD_STEPS.clear()
     try:
         loop = asyncio.get_running_loop()
     except RuntimeError:  # not in a kernel's event loop: draw on demand only
         return
     # Not call_soon: a kernel takes several turns of its loop to handle one message, and a
-    # picture begun at each turn would make a move wait for several. After a pause a message
-    # that has arrived meanwhile is handled whole before the next picture.
+    # picture drawn at each turn would make a move wait for several. After a pause a message
+    # that has arrived meanwhile is handled whole before the next picture, so a move waits at
+    # most for the one being drawn when it came.
     _AHEAD_TIMER.append(loop.call_later(PREFETCH_PAUSE, _draw_one_ahead))
 
 
 def _draw_one_ahead() -> None:
-    """One turn of the chain: a step of the picture being drawn ahead (the kernel handles
-    what has arrived between two steps: one artist of a kept figure, or a whole new figure),
-    or the start of the next one."""
     _AHEAD_TIMER.clear()
-    loop = asyncio.get_running_loop()
-    if _AHEAD_STEPS:
-        try:
-            next(_AHEAD_STEPS[0])
-        except StopIteration:
-            _AHEAD_STEPS.clear()
-        except Exception:  # noqa: BLE001 - a failing value shows when moved to
-            _AHEAD_STEPS.clear()
-        else:
-            _AHEAD_TIMER.append(loop.call_later(0.0, _draw_one_ahead))
-            return
-        _AHEAD_TIMER.append(loop.call_later(PREFETCH_PAUSE, _draw_one_ahead))
-        return
     while _AHEAD:
         due = _AHEAD[0]()
         if due is None:
             _AHEAD.pop(0)  # that panel has drawn all its pictures ahead
             continue
-        if not isinstance(due, float | int):
-            _AHEAD_STEPS.append(due)
-            _draw_one_ahead()
-            return
         # The panel in use waits for its slider to rest; the others wait behind it.
         delay = max(due, PREFETCH_PAUSE)
-        _AHEAD_TIMER.append(loop.call_later(delay, _draw_one_ahead))
+        _AHEAD_TIMER.append(asyncio.get_running_loop().call_later(delay, _draw_one_ahead))
         return
 
 

@@ -91,37 +91,3 @@ def test_a_figure_whose_background_changes_is_drawn_whole() -> None:
 
     live = _compare(fn, [0, 1, 2])
     assert live.redraw is not None and live.redraw.backgrounds == 0
-
-
-def test_pictures_drawn_ahead_pause_between_artists_and_give_way_to_a_move() -> None:
-    import asyncio
-
-    from rlcourse import widgets
-
-    layout = FrozenLayout()
-    fresh = {k: _pixels(render_png(_panel, {"k": k}, layout=layout)) for k in range(5)}
-
-    async def session() -> None:
-        box = widgets.interactive_figure(_panel, static=False, k=[0, 1, 2, 3, 4])
-        slider, image, _ = box.children
-        await asyncio.sleep(1.2 * widgets.PREFETCH_PAUSE)
-        assert widgets._AHEAD_STEPS, "a picture ahead is begun after the pause"
-        turns = 0
-        while widgets._AHEAD_STEPS:  # one artist per turn of the loop
-            await asyncio.sleep(0)
-            turns += 1
-        assert turns > 5, "the kernel handles its messages between the artists"
-        slider.value = 1  # drawn ahead: shown as it was drawn
-        np.testing.assert_array_equal(_pixels(image.value), fresh[1])
-        await asyncio.sleep(1.2 * widgets.PREFETCH_PAUSE)
-        assert widgets._AHEAD_STEPS, "the next picture ahead is half drawn"
-        await asyncio.sleep(0)
-        slider.value = 4  # a move in the middle of it: drawn at once, the other given up
-        assert not widgets._AHEAD_STEPS
-        np.testing.assert_array_equal(_pixels(image.value), fresh[4])
-        for k in (2, 0, 3):  # drawn again ahead or on demand, each as a new figure would be
-            await asyncio.sleep(3 * widgets.PREFETCH_PAUSE)
-            slider.value = k
-            np.testing.assert_array_equal(_pixels(image.value), fresh[k], err_msg=f"k = {k}")
-
-    asyncio.run(session())
