@@ -1,8 +1,11 @@
 """Figures for grid worlds and learning curves, drawn with matplotlib's object API.
 
-Every function takes an optional ``ax`` and returns the axes it drew on; with ``ax=None`` it
-makes a new figure with ``plt.subplots`` (so that a notebook shows it) and otherwise uses only
-the object API, so the functions work under any backend, Agg included.
+Every ``plot_*`` function takes an optional ``ax`` and returns the axes it drew on; with
+``ax=None`` it makes a new figure with ``plt.subplots`` (so that a notebook shows it) and
+otherwise uses only the object API, so the functions work under any backend, Agg included.
+The ``update_*`` functions (and :func:`gridworld_panel`, which builds what
+:func:`update_gridworld` fills) change a drawn picture in place, for a slider's update hook
+(:data:`rlcourse.widgets.UPDATE_HOOK`).
 
 References
 ----------
