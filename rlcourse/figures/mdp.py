@@ -27,7 +27,7 @@ from numpy.typing import ArrayLike
 
 from rlcourse.envs.gridworld import GridWorld
 from rlcourse.experiments.mdp import discount_weights, effective_horizon, random_policy_values
-from rlcourse.plotting import plot_gridworld
+from rlcourse.plotting import GridPanel, gridworld_panel, update_gridworld
 
 __all__ = [
     "draw_agent_environment_loop",
@@ -66,14 +66,8 @@ def gamma_figure(gamma: float, *, n_weights: int = 120) -> Figure:
     fig, (ax_grid, ax_w) = plt.subplots(
         1, 2, figsize=(9.0, 3.9), layout="constrained", gridspec_kw={"width_ratios": [1, 1.25]}
     )
-    plot_gridworld(
-        env,
-        ax=ax_grid,
-        values=V,
-        fmt=_VALUE_FMT,
-        vmin=float(V.min()),
-        vmax=float(V.max()),
-        colorbar=True,
+    grid = gridworld_panel(
+        env, ax=ax_grid, values=V, vmin=float(V.min()), vmax=float(V.max()), colorbar=True
     )
     fig.axes[-1].set_ylabel(r"$v_\pi(s)$")
     # One filled staircase instead of n_weights bars: the same picture, ten times faster.
@@ -88,28 +82,25 @@ def gamma_figure(gamma: float, *, n_weights: int = 120) -> Figure:
     ax_w.set_ylabel(r"weight of $R_{t+k+1}$ in $G_t$")
     ax_w.set_title(r"discount weights $\gamma^k$: $\sum_k \gamma^k = 1/(1-\gamma)$")
     # The slider redraws this figure in place (rlcourse.widgets.UPDATE_HOOK).
-    fig.slider_update = functools.partial(_show_gamma, fig, n_weights=n_weights)
-    _show_gamma(fig, gamma, n_weights=n_weights)
+    fig.slider_update = functools.partial(_show_gamma, fig, grid=grid, n_weights=n_weights)
+    _show_gamma(fig, gamma, grid=grid, n_weights=n_weights)
     return fig
 
 
-def _show_gamma(fig: Figure, gamma: float, *, n_weights: int) -> None:
+def _show_gamma(fig: Figure, gamma: float, *, grid: GridPanel, n_weights: int) -> None:
     """Put the values and weights of ``gamma`` into a figure made by :func:`gamma_figure`."""
-    ax_grid, ax_w = fig.axes[:2]
+    ax_w = fig.axes[1]
     V = random_policy_values(float(gamma))
-    lo, hi = float(V.min()), float(V.max())
-    image = ax_grid.images[0]
-    image.set_data(V.reshape(image.get_array().shape))
-    image.set_clim(lo, hi)  # the colorbar follows its mappable
-    # plot_gridworld prints the values first, one per cell in row-major order, dark text on the
-    # pale middle of the colour map and white on its ends; the same rule here.
-    for text, v in zip(ax_grid.texts, V, strict=False):
-        shade = float(np.clip((v - lo) / (hi - lo), 0.0, 1.0))
-        text.set_text(_VALUE_FMT.format(v))
-        text.set_color("white" if abs(shade - 0.5) > 0.38 else "black")
     # Plain text where the numbers change: mathtext is parsed anew for each new string, and
     # that was a quarter of a redraw. The colorbar's label names the values v_pi(s).
-    ax_grid.set_title(f"random-policy values, γ = {gamma:g}")
+    update_gridworld(
+        grid,
+        values=V,
+        fmt=_VALUE_FMT,
+        vmin=float(V.min()),
+        vmax=float(V.max()),
+        title=f"random-policy values, γ = {gamma:g}",
+    )
 
     staircase, line, label = ax_w.patches[0], ax_w.lines[0], ax_w.texts[0]
     staircase.set_data(discount_weights(gamma, n_weights))
