@@ -1,26 +1,25 @@
 """Slider panels for ε, λ, γ and friends: one call, two renderings.
 
 A chapter calls :func:`interactive_figure` with a function that draws a figure and the
-parameters to vary. In JupyterLab it returns live ipywidgets sliders that redraw on every move.
-In the built book no kernel runs, so (when ``RLCOURSE_STATIC_WIDGETS=1``, which the book build
-sets) the figure is drawn at build time for every point of a small grid and shown with plain
-HTML range inputs and a few lines of inline JavaScript that swap the pictures: the slider works
-on the published page, offline.
+parameters to vary. In JupyterLab it returns a live panel (:mod:`rlcourse.live_panel`): the
+kernel draws the pictures, the page keeps them and swaps them as the sliders move. In the built
+book no kernel runs, so (when ``RLCOURSE_STATIC_WIDGETS=1``, which the book build sets) the
+figure is drawn at build time for every point of a small grid and shown with the same HTML
+range inputs and a few lines of inline JavaScript that swap the pictures: the slider works on
+the published page, offline.
 
 Both renderings label each slider with the symbol the book uses for its parameter (λ for
-``lam``, ε for ``epsilon``, ...; :data:`SYMBOLS`), not the Python keyword. The live rendering
-keeps every picture it has drawn, so moving back to a value is immediate, draws the
-other values ahead while the kernel is idle (nearest first), lays out a panel once (its
-later pictures reuse the first one's axes positions, with no layout pass at all) and saves
-figures that have a layout engine without a second "tight" pass. A figure function may also
-attach an update hook (:data:`UPDATE_HOOK`) to its figure: the live rendering then keeps that
-one figure and redraws it in place for other values instead of building a new one, drawing
-only the artists the hook changed over the rest (:mod:`rlcourse.blitting`).
+``lam``, ε for ``epsilon``, ...; :data:`SYMBOLS`), not the Python keyword. The live pictures
+(:class:`LiveFigure`) are laid out once (later pictures reuse the first one's axes positions,
+with no layout pass at all), and figures that have a layout engine are saved without a second
+"tight" pass. A figure function may also attach an update hook (:data:`UPDATE_HOOK`) to its
+figure: the live rendering then keeps that one figure and redraws it in place for other values
+instead of building a new one, drawing only the artists the hook changed over the rest
+(:mod:`rlcourse.blitting`).
 """
 
 from __future__ import annotations
 
-import asyncio
 import base64
 import html
 import io
@@ -29,7 +28,6 @@ import json
 import os
 import time
 import uuid
-from collections import OrderedDict
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -41,16 +39,6 @@ STATIC_ENV = "RLCOURSE_STATIC_WIDGETS"
 # benchmarks/ sets this to a file path to collect how long each figure takes to redraw.
 TIMINGS_ENV = "RLCOURSE_WIDGET_TIMINGS"
 MAX_FRAMES = 200
-#: Pictures the live rendering keeps per panel (one per slider position already visited).
-LIVE_CACHE_SIZE = 256
-#: Pictures the live rendering draws ahead of the student, nearest values first.
-PREFETCH_AHEAD = 32
-#: Seconds the live rendering waits after each picture drawn ahead before the next one.
-PREFETCH_PAUSE = 0.05
-#: Seconds without a move before the live rendering draws ahead more than one step away: a
-#: picture cannot be interrupted, so one begun while the slider is still moving would hold up
-#: the next move (the values one step away are drawn at once: the next move may want one).
-PREFETCH_AFTER_MOVE = 0.4
 #: Attribute of a figure holding ``update(**values)``, which redraws that figure in place for
 #: other slider values (see :func:`interactive_figure`).
 UPDATE_HOOK = "slider_update"
@@ -296,6 +284,28 @@ def _label(value: Any) -> str:
     return str(value)
 
 
+def slider_rows(
+    grids: dict[str, list[Any]], start: list[int], labels: dict[str, str] | None = None
+) -> str:
+    """The sliders of a panel as HTML, the same in both renderings: one range input per
+    parameter over the positions of its grid, at ``start``, with its symbol and value."""
+    rows = []
+    for k, (n, values) in enumerate(grids.items()):
+        value_labels = html.escape(json.dumps([_label(v) for v in values]), quote=True)
+        name = html.escape(symbol(n, labels))
+        rows.append(
+            f'<label style="display:flex;align-items:center;gap:.6em;margin:.2em 0">'
+            f'<span class="rlw-name" style="min-width:4em">{name}</span>'
+            f'<input type="range" class="rlw-slider" data-k="{k}" '
+            f'data-labels="{value_labels}" '
+            f'min="0" max="{len(values) - 1}" step="1" value="{start[k]}" '
+            f'aria-label="{name}" style="flex:1;max-width:22em">'
+            f'<output class="rlw-value">{html.escape(_label(values[start[k]]))}</output>'
+            f"</label>"
+        )
+    return "".join(rows)
+
+
 def static_html(
     fn: Callable[..., Any],
     params: dict[str, Param],
@@ -321,26 +331,11 @@ def static_html(
         frames[",".join(map(str, combo))] = base64.b64encode(png).decode("ascii")
     uid = "rlw-" + uuid.uuid4().hex[:8]
     start = [grids[n][0].index(grids[n][1]) for n in names]
-    rows = []
-    for k, n in enumerate(names):
-        values = grids[n][0]
-        value_labels = json.dumps([_label(v) for v in values])
-        name = html.escape(symbol(n, labels))
-        rows.append(
-            f'<label style="display:flex;align-items:center;gap:.6em;margin:.2em 0">'
-            f'<span class="rlw-name" style="min-width:4em">{name}</span>'
-            f'<input type="range" class="rlw-slider" data-k="{k}" '
-            f"data-labels='{value_labels}' "
-            f'min="0" max="{len(values) - 1}" step="1" value="{start[k]}" '
-            f'aria-label="{name}" style="flex:1;max-width:22em">'
-            f'<output class="rlw-value">{html.escape(_label(values[start[k]]))}</output>'
-            f"</label>"
-        )
     key = ",".join(map(str, start))
     script = _SCRIPT.replace("__UID__", uid)
     return (
         f'<div id="{uid}" class="rlcourse-slider" data-key="{key}">'
-        + "".join(rows)
+        + slider_rows({n: grids[n][0] for n in names}, start, labels)
         + f'<img alt="figure for the slider values" src="data:image/png;base64,{frames[key]}" '
         f'style="max-width:100%">'
         + f'<script type="application/json">{json.dumps(frames)}</script>'
@@ -356,193 +351,6 @@ class StaticFigure:
 
     def _repr_html_(self) -> str:
         return self.markup
-
-
-def _slider(label: str, values: list[Any], initial: Any):
-    import ipywidgets as w
-
-    layout = w.Layout(width="28em")
-    style = {"description_width": "4em"}
-    if (
-        all(isinstance(v, int | float) and not isinstance(v, bool) for v in values)
-        and len(values) > 1
-    ):
-        diffs = np.diff(values)
-        if np.allclose(diffs, diffs[0]):
-            cls = w.IntSlider if all(isinstance(v, int) for v in values) else w.FloatSlider
-            return cls(
-                value=initial,
-                min=values[0],
-                max=values[-1],
-                step=diffs[0] if cls is w.FloatSlider else int(diffs[0]),
-                description=label,
-                continuous_update=False,
-                readout_format=".3g",
-                layout=layout,
-                style=style,
-            )
-    return w.SelectionSlider(
-        options=values,
-        value=initial,
-        description=label,
-        continuous_update=False,
-        layout=layout,
-        style=style,
-    )
-
-
-def _key(kwargs: dict[str, Any]) -> tuple:
-    # A FloatSlider's value is computed in the browser (0.30000000000000004); the grid's is
-    # rounded. Both name the same picture.
-    return tuple(round(v, 10) if isinstance(v, float) else v for v in kwargs.values())
-
-
-def live_widget(
-    fn: Callable[..., Any],
-    params: dict[str, Param],
-    *,
-    dpi: int = 90,
-    initial: dict[str, Any] | None = None,
-    labels: dict[str, str] | None = None,
-):
-    """The live rendering: ipywidgets sliders over the ranges; each move redraws the figure.
-
-    Each picture is kept (up to :data:`LIVE_CACHE_SIZE`), so a slider moved back to a value
-    it has shown costs no drawing; new pictures reuse the first one's layout, or its very
-    figure when that has an update hook (:class:`LiveFigure`). In a running kernel, the
-    pictures of the other values (up to :data:`PREFETCH_AHEAD`, those one step away first)
-    are drawn while the student looks (those one step away at once, the others from
-    :data:`PREFETCH_AFTER_MOVE` after the last move), one at a time with a pause between
-    them (:data:`PREFETCH_PAUSE`) in which the kernel handles its messages, the panel moved
-    last first, so a move usually finds its picture ready and otherwise waits at most for the
-    one picture being drawn (for any panel).
-    """
-    import ipywidgets as w
-
-    initial = initial or {}
-    sliders, grids = {}, {}
-    for name, spec in params.items():
-        values, start = grid_values(spec, initial.get(name))
-        sliders[name], grids[name] = _slider(symbol(name, labels), values, start), values
-    image = w.Image(format="png")
-    status = w.HTML()
-    cache: OrderedDict[tuple, bytes] = OrderedDict()
-    pending: list[tuple[int, dict[str, Any]]] = []  # (steps away, values), nearest first
-    pictures = LiveFigure(fn, dpi=dpi)
-
-    def draw(kwargs: dict[str, Any]) -> bytes:
-        key = _key(kwargs)
-        if key not in cache:
-            cache[key] = pictures.png(kwargs)
-            if len(cache) > LIVE_CACHE_SIZE:
-                cache.popitem(last=False)
-        cache.move_to_end(key)
-        return cache[key]
-
-    moved = [time.monotonic()]  # when the slider last moved (or the panel was shown)
-
-    def ahead() -> float | None:
-        """Draw one picture ahead (0.0); or the seconds until the next is due; or None when
-        there are none left. The pictures one step away are due at once (the next move is
-        likely to want one), the others once the slider has rested."""
-        while pending:
-            steps, kwargs = pending[0]
-            if _key(kwargs) in cache:
-                pending.pop(0)
-                continue
-            rest = PREFETCH_AFTER_MOVE - (time.monotonic() - moved[0])
-            if steps > 1 and rest > 0:
-                return rest
-            pending.pop(0)
-            try:
-                draw(kwargs)
-            except Exception:  # noqa: BLE001 - a failing value shows when moved to
-                pass
-            return 0.0
-        return None
-
-    def redraw(_change: Any = None) -> None:
-        t0 = time.perf_counter()
-        kwargs = {n: s.value for n, s in sliders.items()}
-        how = "shown again" if _key(kwargs) in cache else "redrawn"
-        image.value = draw(kwargs)
-        status.value = f"<small>{how} in {time.perf_counter() - t0:.2f} s</small>"
-        pending[:] = _nearest_first(grids, kwargs)
-        moved[0] = time.monotonic()
-        _draw_ahead_soon(ahead)
-
-    for s in sliders.values():
-        s.observe(redraw, names="value")
-    redraw()
-    return w.VBox([*sliders.values(), image, status])
-
-
-# The panels with pictures to draw ahead, the one moved (or shown) last first, and the one
-# pending turn of drawing: one chain for all the panels of a kernel, so that a move waits at
-# most for one picture, whichever panel it is for, and the panel in use goes first.
-_AHEAD: list[Callable[[], float | None]] = []
-_AHEAD_TIMER: list[asyncio.TimerHandle] = []
-
-
-def _draw_ahead_soon(panel: Callable[[], float | None]) -> None:
-    """Put ``panel`` first in line and (re)start the chain after a pause
-    (:data:`PREFETCH_PAUSE`). ``panel()`` draws one of its pictures ahead and returns 0.0,
-    or returns the seconds until its next picture is due, or None when it has none left."""
-    if panel in _AHEAD:
-        _AHEAD.remove(panel)
-    _AHEAD.insert(0, panel)
-    for handle in _AHEAD_TIMER:
-        handle.cancel()  # a move restarts the pause
-    _AHEAD_TIMER.clear()
-    try:
-        loop = asyncio.get_running_loop()
-    except RuntimeError:  # not in a kernel's event loop: draw on demand only
-        return
-    # Not call_soon: a kernel takes several turns of its loop to handle one message, and a
-    # picture drawn at each turn would make a move wait for several. After a pause a message
-    # that has arrived meanwhile is handled whole before the next picture, so a move waits at
-    # most for the one being drawn when it came.
-    _AHEAD_TIMER.append(loop.call_later(PREFETCH_PAUSE, _draw_one_ahead))
-
-
-def _draw_one_ahead() -> None:
-    _AHEAD_TIMER.clear()
-    while _AHEAD:
-        due = _AHEAD[0]()
-        if due is None:
-            _AHEAD.pop(0)  # that panel has drawn all its pictures ahead
-            continue
-        # The panel in use waits for its slider to rest; the others wait behind it.
-        delay = max(due, PREFETCH_PAUSE)
-        _AHEAD_TIMER.append(asyncio.get_running_loop().call_later(delay, _draw_one_ahead))
-        return
-
-
-def _nearest_first(
-    grids: dict[str, list[Any]], kwargs: dict[str, Any]
-) -> list[tuple[int, dict[str, Any]]]:
-    """Up to :data:`PREFETCH_AHEAD` other grid points with their steps from ``kwargs``,
-    nearest first (the next value up before the next one down)."""
-    offsets = []
-    for name, values in grids.items():
-        i = min(range(len(values)), key=lambda j: _distance(values[j], kwargs[name]))
-        steps = sorted(range(len(values)), key=lambda j: (abs(j - i), j < i))
-        offsets.append([(abs(j - i), values[j]) for j in steps[: PREFETCH_AHEAD + 1]])
-    combos = sorted(
-        itertools.product(*offsets), key=lambda combo: sum(steps for steps, _ in combo)
-    )
-    names = list(grids)
-    return [
-        (sum(steps for steps, _ in combo), {n: v for n, (_, v) in zip(names, combo, strict=True)})
-        for combo in combos[1 : PREFETCH_AHEAD + 1]
-    ]
-
-
-def _distance(a: Any, b: Any) -> float:
-    try:
-        return abs(a - b)
-    except TypeError:
-        return 0.0 if a == b else 1.0
 
 
 def interactive_figure(
@@ -583,7 +391,7 @@ def interactive_figure(
 
     Returns
     -------
-    ipywidgets.VBox or StaticFigure
+    rlcourse.live_panel.LivePanel or StaticFigure
         Displayed by the notebook when it is the cell's last expression.
 
     Examples
@@ -594,4 +402,6 @@ def interactive_figure(
         raise ValueError("interactive_figure needs at least one parameter to vary")
     if static if static is not None else static_mode():
         return StaticFigure(static_html(fn, params, dpi=dpi, initial=initial, labels=labels))
+    from rlcourse.live_panel import live_widget  # anywidget is imported only for a live panel
+
     return live_widget(fn, params, dpi=dpi, initial=initial, labels=labels)

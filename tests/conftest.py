@@ -40,6 +40,20 @@ def tool_env(**extra: str) -> dict[str, str]:
     return env
 
 
+@pytest.fixture(scope="module")
+def browser():
+    """Headless Chromium (``tools/chromium.py``), one per test module."""
+    from tools import chromium
+
+    executable = require_tool(chromium.EXECUTABLE)
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as pw:
+        b = chromium.launch(pw, executable)
+        yield b
+        b.close()
+
+
 @pytest.fixture(autouse=True)
 def close_own_figures() -> Iterator[None]:
     """Close the figures each test opened: an xdist worker runs many tests in one process,

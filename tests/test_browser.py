@@ -10,23 +10,13 @@ import http.server
 import threading
 from collections.abc import Iterator
 from pathlib import Path
-from urllib.parse import urlparse
 
 import pytest
 
-from tests.conftest import require_tool
 from tests.test_book import toc_files
+from tools.chromium import keep_on_localhost
 
 pytestmark = pytest.mark.xdist_group("book")
-
-CHROMIUM_ARGS = [
-    "--no-sandbox",
-    "--disable-gpu",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-    "--no-first-run",
-]
 
 
 class _Quiet(http.server.SimpleHTTPRequestHandler):
@@ -44,33 +34,11 @@ def site(built_book: Path) -> Iterator[str]:
     server.shutdown()
 
 
-@pytest.fixture(scope="module")
-def browser():
-    executable = require_tool("/usr/bin/chromium")
-    from playwright.sync_api import sync_playwright
-
-    with sync_playwright() as pw:
-        b = pw.chromium.launch(executable_path=executable, headless=True, args=CHROMIUM_ARGS)
-        yield b
-        b.close()
-
-
 @pytest.fixture
 def page(browser, site):
     context = browser.new_context()
-    blocked: list[str] = []
+    blocked = keep_on_localhost(context)
     failed: list[str] = []
-
-    def route(r):
-        url = r.request.url
-        host = urlparse(url).hostname
-        if url.startswith(("data:", "blob:")) or host == "127.0.0.1":
-            r.continue_()
-        else:
-            blocked.append(url)
-            r.abort()
-
-    context.route("**/*", route)
     p = context.new_page()
     errors: list[str] = []
     p.on("response", lambda resp: failed.append(resp.url) if resp.status >= 400 else None)

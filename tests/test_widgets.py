@@ -1,4 +1,4 @@
-"""The slider call: live ipywidgets in JupyterLab, precomputed HTML in the book."""
+"""The slider call: a live panel in JupyterLab, precomputed HTML in the book."""
 
 from __future__ import annotations
 
@@ -11,14 +11,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pytest
 
-from rlcourse.widgets import (
-    PREFETCH_AFTER_MOVE,
-    PREFETCH_PAUSE,
-    FrozenLayout,
-    grid_values,
-    interactive_figure,
-    static_mode,
-)
+from rlcourse.live_panel import PREFETCH_AFTER_MOVE, PREFETCH_PAUSE, LivePanel
+from rlcourse.widgets import FrozenLayout, grid_values, interactive_figure, static_mode
 
 
 def _figure(gamma: float, n: int = 10):
@@ -26,6 +20,39 @@ def _figure(gamma: float, n: int = 10):
     ax.plot(gamma ** np.arange(n))
     ax.set_title(f"gamma={gamma}")
     return fig
+
+
+class Page:
+    """What the page of each live panel holds: the pictures the kernel sent it, by position
+    ("i,j"), in the order they came (``LivePanel.send`` recorded instead of sent)."""
+
+    def __init__(self) -> None:
+        self.frames: dict[int, dict[str, bytes]] = {}
+        self.sent: list[tuple[int, str]] = []
+
+    def shown(self, panel: LivePanel) -> bytes:
+        """The picture the page shows at the panel's position."""
+        return self.frames[id(panel)][",".join(map(str, panel.index))]
+
+
+@pytest.fixture
+def page(monkeypatch: pytest.MonkeyPatch) -> Page:
+    held = Page()
+
+    def send(panel: LivePanel, content: dict, buffers: list | None = None) -> None:
+        held.frames.setdefault(id(panel), {})[content["frame"]] = bytes(buffers[0])
+        held.sent.append((id(panel), content["frame"]))
+
+    monkeypatch.setattr(LivePanel, "send", send)
+    return held
+
+
+def _move(panel: LivePanel, **values) -> None:
+    """Move sliders as the page does when they come to rest: it sets the panel's positions."""
+    panel.index = [
+        grid.index(values[name]) if name in values else i
+        for (name, grid), i in zip(panel.grids.items(), panel.index, strict=True)
+    ]
 
 
 def test_grid_values_ranges_lists_and_initial() -> None:
@@ -67,8 +94,9 @@ def test_static_rendering_has_one_distinct_png_per_grid_point() -> None:
 def test_initial_values_start_both_renderings() -> None:
     out = interactive_figure(_figure, static=True, initial={"gamma": 0.9}, gamma=[0.0, 0.9])
     assert 'value="1"' in out._repr_html_()
-    box = interactive_figure(_figure, static=False, initial={"gamma": 0.9}, gamma=[0.0, 0.9])
-    assert box.children[0].value == 0.9
+    panel = interactive_figure(_figure, static=False, initial={"gamma": 0.9}, gamma=[0.0, 0.9])
+    assert panel.index == [1] and panel.values == {"gamma": 0.9}
+    assert 'value="1"' in panel.markup
 
 
 def test_static_rendering_refuses_huge_grids() -> None:
@@ -76,14 +104,13 @@ def test_static_rendering_refuses_huge_grids() -> None:
         interactive_figure(_figure, static=True, gamma=(0.0, 1.0, 0.01), n=(1, 10, 1))
 
 
-def test_live_rendering_redraws_on_slider_move() -> None:
-    box = interactive_figure(_figure, static=False, gamma=(0.0, 0.9, 0.3))
-    slider, image, status = box.children
-    before = image.value
+def test_live_rendering_redraws_on_slider_move(page: Page) -> None:
+    panel = interactive_figure(_figure, static=False, gamma=(0.0, 0.9, 0.3))
+    before = page.shown(panel)
     assert before[:4] == b"\x89PNG"
-    slider.value = 0.0
-    assert image.value != before
-    assert "redrawn in" in status.value
+    _move(panel, gamma=0.0)
+    assert page.shown(panel) != before
+    assert "redrawn in" in panel.status
 
 
 def test_figure_function_must_return_a_figure() -> None:
@@ -105,34 +132,50 @@ def test_sliders_are_labelled_with_the_books_symbols() -> None:
     names = re.findall(r'<span class="rlw-name"[^>]*>(.*?)</span>', markup)
     assert names == ["λ", "ε"]
     assert 'aria-label="λ"' in markup and ">lam<" not in markup
-    box = interactive_figure(_traces, static=False, lam=[0.0, 0.9], epsilon=[0.1])
-    assert [s.description for s in box.children[:2]] == ["λ", "ε"]
-    fig = interactive_figure(_figure, static=False, gamma=[0.5], labels={"gamma": "discount"})
-    assert fig.children[0].description == "discount"
+    panel = interactive_figure(_traces, static=False, lam=[0.0, 0.9], epsilon=[0.1])
+    assert re.findall(r'<span class="rlw-name"[^>]*>(.*?)</span>', panel.markup) == ["λ", "ε"]
+    sliders = panel.markup.split('<div class="rlw-picture">')[0]
+    assert sliders.startswith("<label") and sliders in markup, "the live sliders are the book's"
+    live = interactive_figure(_figure, static=False, gamma=[0.5], labels={"gamma": "discount"})
+    assert ">discount<" in live.markup
     static = interactive_figure(
         lambda temperature: _figure(temperature), static=True, temperature=[0.5]
     )._repr_html_()
     assert re.findall(r'<span class="rlw-name"[^>]*>(.*?)</span>', static) == ["κ"]
 
 
-def test_live_rendering_keeps_each_picture_it_has_drawn() -> None:
+def test_live_rendering_sends_each_picture_to_the_page_once(page: Page) -> None:
     calls = []
 
     def counted(gamma: float):
         calls.append(gamma)
         return _figure(gamma)
 
-    box = interactive_figure(counted, static=False, gamma=[0.0, 0.5, 0.9])
-    slider, image, status = box.children
-    first = image.value
-    slider.value = 0.9
-    slider.value = 0.0
-    assert image.value == first and "shown again" in status.value
-    slider.value = 0.9
+    panel = interactive_figure(counted, static=False, gamma=[0.0, 0.5, 0.9])
+    first = page.shown(panel)
+    _move(panel, gamma=0.9)
+    _move(panel, gamma=0.0)
+    assert page.shown(panel) == first and "shown again" in panel.status
+    _move(panel, gamma=0.9)
     assert calls == [0.0, 0.9], "a value already shown is not drawn again"
+    assert page.sent == [(id(panel), "0"), (id(panel), "2")], "nor sent again"
+    # A page drawn anew (the notebook reopened) holds nothing and asks for every picture.
+    panel._handle_custom_msg({"want": "all"}, [])
+    assert page.sent[2:] == [(id(panel), "0"), (id(panel), "2")] and calls == [0.0, 0.9]
 
 
-def test_live_rendering_draws_the_other_values_ahead_nearest_first_in_a_running_loop() -> None:
+def test_a_panel_of_several_sliders_keys_its_pictures_by_both_positions(page: Page) -> None:
+    panel = interactive_figure(_traces, static=False, lam=[0.0, 0.9], epsilon=[0.1, 0.3])
+    assert panel.index == [0, 0] and panel.markup.count('type="range"') == 2
+    first = page.shown(panel)
+    _move(panel, epsilon=0.3)
+    assert panel.values == {"lam": 0.0, "epsilon": 0.3}
+    assert page.shown(panel) != first and sorted(page.frames[id(panel)]) == ["0,0", "0,1"]
+
+
+def test_live_rendering_draws_the_other_values_ahead_nearest_first_in_a_running_loop(
+    page: Page,
+) -> None:
     import asyncio
 
     calls = []
@@ -144,10 +187,9 @@ def test_live_rendering_draws_the_other_values_ahead_nearest_first_in_a_running_
         return _figure(gamma)
 
     async def session() -> None:
-        box = interactive_figure(
+        panel = interactive_figure(
             counted, static=False, initial={"gamma": 0.5}, gamma=[0.0, 0.25, 0.5, 0.75, 1.0]
         )
-        slider, _, status = box.children
         assert calls == [0.5], "the first picture is drawn at once, the others later"
         await asyncio.sleep(0)
         assert calls == [0.5], "the kernel's other work first: a pause before drawing ahead"
@@ -159,14 +201,15 @@ def test_live_rendering_draws_the_other_values_ahead_nearest_first_in_a_running_
         assert calls == [0.5, 0.75]
         await asyncio.sleep(wait)
         assert calls == [0.5, 0.75, 0.25]
-        slider.value = 0.0  # a move is handled before the next picture ahead
-        assert "redrawn" in status.value and calls[-1] == 0.0
+        _move(panel, gamma=0.0)  # a move is handled before the next picture ahead
+        assert "redrawn" in panel.status and calls[-1] == 0.0
         await asyncio.sleep(wait)
         assert calls[-1] == 0.0, "nothing far is drawn ahead while the slider may still move"
         await asyncio.sleep(rest)
         assert calls == [0.5, 0.75, 0.25, 0.0, 1.0], "each value is drawn once"
-        slider.value = 1.0
-        assert "shown again" in status.value
+        _move(panel, gamma=1.0)
+        assert "shown again" in panel.status
+        assert sorted(page.frames[id(panel)]) == ["0", "1", "2", "3", "4"], "all in the page"
 
     asyncio.run(session())
     assert set(plt.get_fignums()) <= before, "the drawn pictures' figures are closed"
@@ -182,10 +225,9 @@ def test_quick_moves_leave_one_chain_of_pictures_ahead() -> None:
         return _figure(gamma)
 
     async def session() -> None:
-        box = interactive_figure(counted, static=False, initial={"gamma": 3}, gamma=(0, 6, 1))
-        slider = box.children[0]
+        panel = interactive_figure(counted, static=False, initial={"gamma": 3}, gamma=(0, 6, 1))
         for value in (4, 2, 3):  # three moves before the kernel is idle again
-            slider.value = value
+            _move(panel, gamma=value)
         assert calls == [3, 4, 2]
         await asyncio.sleep(PREFETCH_AFTER_MOVE + 0.2 * PREFETCH_PAUSE)
         assert calls == [3, 4, 2, 5], "one picture ahead per pause, not one per move"
@@ -213,7 +255,7 @@ def test_panels_share_one_chain_of_pictures_ahead_the_last_moved_first() -> None
         wait = 1.2 * PREFETCH_PAUSE
         await asyncio.sleep(wait)
         assert calls == [("b", 3)], "one picture per pause for all panels, the newest first"
-        first.children[0].value = 3  # panel a has drawn nothing ahead yet: drawn now
+        _move(first, gamma=3)  # panel a has drawn nothing ahead yet: drawn now
         assert calls[-1] == ("a", 3)
         await asyncio.sleep(wait)
         assert calls[-1] == ("a", 4), "the panel moved last goes first"
@@ -271,17 +313,16 @@ def test_live_figure_with_an_update_hook_is_built_once_and_draws_as_a_new_one() 
     assert plain.figure is None
 
 
-def test_live_rendering_reuses_a_hooked_figure_between_moves() -> None:
+def test_live_rendering_reuses_a_hooked_figure_between_moves(page: Page) -> None:
     import functools
 
     calls: list[str] = []
-    box = interactive_figure(
+    panel = interactive_figure(
         functools.partial(_hooked, calls=calls), static=False, lam=[0.0, 0.5, 0.9]
     )
-    slider, image, _ = box.children
-    first = image.value
-    slider.value = 0.9
-    assert image.value != first and calls == ["new", "update"]
+    first = page.shown(panel)
+    _move(panel, lam=0.9)
+    assert page.shown(panel) != first and calls == ["new", "update"]
 
 
 def test_live_pictures_reuse_the_first_pictures_layout() -> None:
