@@ -55,7 +55,9 @@ function render({ model, el }) {
   const frames = new Map();
   const key = () => sliders.map((s) => s.value).join(",");
   const readout = (s) => {
-    s.parentNode.querySelector("output").textContent = JSON.parse(s.dataset.labels)[+s.value];
+    const text = JSON.parse(s.dataset.labels)[+s.value];
+    s.parentNode.querySelector("output").textContent = text;
+    s.setAttribute("aria-valuetext", text);
   };
   const show = () => {
     const img = frames.get(key());

@@ -69,7 +69,8 @@ _SCRIPT = (
     "var img=root.querySelector('img');"
     "function update(){var key=[];sliders.forEach(function(s){key.push(s.value);"
     "var labels=JSON.parse(s.dataset.labels);"
-    "s.parentNode.querySelector('output').textContent=labels[+s.value];});"
+    "var text=labels[+s.value];s.parentNode.querySelector('output').textContent=text;"
+    "s.setAttribute('aria-valuetext',text);});"
     "img.src='data:image/png;base64,'+frames[key.join(',')];"
     "root.dataset.key=key.join(',');}"
     "sliders.forEach(function(s){s.addEventListener('input',update);});})();"
@@ -288,7 +289,8 @@ def slider_rows(
     grids: dict[str, list[Any]], start: list[int], labels: dict[str, str] | None = None
 ) -> str:
     """The sliders of a panel as HTML, the same in both renderings: one range input per
-    parameter over the positions of its grid, at ``start``, with its symbol and value."""
+    parameter over the positions of its grid, at ``start``, with its symbol and value (shown,
+    and given to screen readers as ``aria-valuetext``: the position is only an index)."""
     rows = []
     for k, (n, values) in enumerate(grids.items()):
         value_labels = html.escape(json.dumps([_label(v) for v in values]), quote=True)
@@ -299,7 +301,8 @@ def slider_rows(
             f'<input type="range" class="rlw-slider" data-k="{k}" '
             f'data-labels="{value_labels}" '
             f'min="0" max="{len(values) - 1}" step="1" value="{start[k]}" '
-            f'aria-label="{name}" style="flex:1;max-width:22em">'
+            f'aria-label="{name}" aria-valuetext="{html.escape(_label(values[start[k]]))}" '
+            f'style="flex:1;max-width:22em">'
             f'<output class="rlw-value">{html.escape(_label(values[start[k]]))}</output>'
             f"</label>"
         )

@@ -94,6 +94,7 @@ def test_sliders_move_and_change_the_figure(page, site, name) -> None:
         assert int(slider.input_value()) != value, "the slider moved"
         assert panel.locator("img").get_attribute("src") != before_src, "the figure changed"
         assert panel.locator("output").first.inner_text() != before_label, "the label changed"
+        assert slider.get_attribute("aria-valuetext") == panel.locator("output").first.inner_text()
         assert page.evaluate(
             "el => el.complete && el.naturalWidth > 0", panel.locator("img").element_handle()
         )

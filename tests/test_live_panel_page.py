@@ -74,6 +74,7 @@ def test_the_page_keeps_the_pictures_and_swaps_them_itself(browser) -> None:
     page.wait_for_timeout(100)  # let picture "0" finish decoding
     page.keyboard.press("ArrowLeft")
     assert _shown(page) == "0" and page.locator("output.rlw-value").text_content() == "0"
+    assert slider.get_attribute("aria-valuetext") == "0", "a screen reader hears the value"
     assert page.evaluate("() => t.log.saved") == [[0]]
     page.keyboard.press("x")
     assert page.evaluate("() => t.log.keysBelow") == ["x"], "only the slider's keys are kept"
