@@ -98,4 +98,15 @@ CASES = [
         ("test_mc_value_estimate",),
         "makes a generator of its own with a fixed seed, ignoring the rng it is given",
     ),
+    Wrong(
+        "mc-state-not-reset",
+        "mc_value_estimate",
+        edit(
+            "mc_value_estimate",
+            ("    total = 0.0\n", "    total, s = 0.0, start\n"),
+            ("s, g, discount = start, 0.0, 1.0", "g, discount = 0.0, 1.0"),
+        ),
+        ("test_mc_value_estimate",),
+        "starts each episode where the last one ended instead of at start",
+    ),
 ]
