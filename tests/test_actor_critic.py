@@ -217,13 +217,15 @@ def test_same_seed_same_run() -> None:
 
 def test_ppo_defaults_solve_cartpole() -> None:
     # CartPole-v1 is solved at a mean return >= 475 over 100 episodes (its reward_threshold in
-    # gymnasium's registration); the RL Zoo's PPO settings solve it within its budget of 1e5
-    # steps (Raffin 2020), and in 40 000 in the chapter's run (this one).
-    agent = train("CartPole-v1", total_steps=40_000, seed=2, progress=False)
+    # gymnasium's registration); the RL Zoo's PPO settings solve it within their budget of 1e5
+    # steps (Raffin 2020). At that budget the greedy policy scored 500 in 10 of 10 seeds (0-9);
+    # at 40 000 steps in 6 of 10, and seed 2 solved it on one CPU and scored 206 on another
+    # (their BLAS and SIMD kernels round differently): a shorter run tests the machine.
+    agent = train("CartPole-v1", total_steps=100_000, seed=2, progress=False)
     returns = evaluate(agent, "CartPole-v1", n_episodes=100, seed=1_000)
     assert returns.mean() >= gym.spec("CartPole-v1").reward_threshold, returns.mean()
     h = agent.history
-    assert h["steps"] >= 40_000 and len(h["episode_returns"]) == len(h["episode_end_steps"])
+    assert h["steps"] >= 100_000 and len(h["episode_returns"]) == len(h["episode_end_steps"])
     assert np.all(h["episode_lengths"] <= 500)
 
 
