@@ -41,7 +41,7 @@ import numpy as np
 from rlcourse.advantages import gae
 from rlcourse.distributions import Categorical, DiagGaussian
 from rlcourse.evaluation import evaluate
-from rlcourse.fast_stepping import fast_vector_env
+from rlcourse.fast_stepping import fast_vector_env, one_blas_thread
 from rlcourse.nn import (
     Adam,
     Dense,
@@ -490,7 +490,11 @@ def train(
     losses, evaluations, eval_seconds = [], [], 0.0
     next_eval = eval_every or np.inf
     start, start_cpu, eval_cpu = time.perf_counter(), time.process_time(), 0.0
-    with progress_bar(total_steps, desc=algorithm.upper(), enabled=progress) as bar:
+    # Small matrix products: extra BLAS threads only wait on each other (one_blas_thread).
+    with (
+        one_blas_thread(),
+        progress_bar(total_steps, desc=algorithm.upper(), enabled=progress) as bar,
+    ):
         while rollouts.steps < total_steps:
             batch = rollouts.collect(net, hp["n_steps"], rng)
             adv = advantage_fn(

@@ -8,13 +8,26 @@ gives one line on stderr and exit status 2, never a traceback.
 from __future__ import annotations
 
 import argparse
+import re
 import shutil
 import sys
 import textwrap
+from collections.abc import Callable
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from rlcourse.grading.course import CELL_TIMEOUT, NOTEBOOK_TIMEOUT
 from rlcourse.grading.errors import UserError
+
+if TYPE_CHECKING:
+    from rlcourse.grading.results import CellResult
+
+SUBMIT_HELP = """\
+Write the file to hand in, <assignment>--<student>.ipynb (your notebook, with your id and the
+time inside), and print its path. First it runs the visible tests as `rlcourse check` does
+(--no-check skips them) and says your points and which questions are not answered yet; the
+file is written even when tests fail. If the file is already there (an earlier hand-in), it
+is kept and nothing is written: --replace replaces it, and says so."""
 
 
 class _Parser(argparse.ArgumentParser):
@@ -46,11 +59,42 @@ def _wrapped(text: str, indent: str = "    ") -> str:
     return "\n".join(line.rstrip() for line in lines)
 
 
+def _headline(message: str) -> str:
+    """The error's name (``ValueError``), or a message's first line when it has no name."""
+    first = message.splitlines()[0] if message else ""
+    named = re.match(r"[A-Za-z_][\w.]*(?=:)", first)
+    return named.group(0) if named else first
+
+
+def _progress(heading: str) -> Callable[[CellResult], None]:
+    """A printer of one line per test cell, as each ends, under ``heading``.
+
+    On stderr, as ``grade``'s progress: stdout is the report (for ``submit``, the hand-in's
+    path alone). Flushed at once, since a trainer's test can take seconds.
+    """
+    started = False
+
+    def show(result: CellResult) -> None:
+        nonlocal started
+        if not started:
+            print(heading, file=sys.stderr, flush=True)
+            started = True
+        line = f"  {result.grade_id} ... {result.score:g}/{result.max_score:g}"
+        if result.message:
+            line += f" {_headline(result.message)}"
+        print(line, file=sys.stderr, flush=True)
+
+    return show
+
+
 def _check(args: argparse.Namespace) -> int:
     from rlcourse.grading.selfcheck import run_check
 
     assignment, results, notes = run_check(
-        Path(args.notebook), cell_timeout=args.timeout, notebook_timeout=args.notebook_timeout
+        Path(args.notebook),
+        cell_timeout=args.timeout,
+        notebook_timeout=args.notebook_timeout,
+        on_test=_progress("running the visible tests (one line per test as it ends):"),
     )
     print(f"{assignment}: {args.notebook}")
     answer_notes = [n for n in notes if n.startswith("answer cell")]
@@ -76,11 +120,48 @@ def _check(args: argparse.Namespace) -> int:
 
 
 def _submit(args: argparse.Namespace) -> int:
-    from rlcourse.grading.submit import submit
+    from rlcourse.grading.submit import prepare, unanswered, write
 
-    path = submit(Path(args.notebook), args.student, Path(args.out) if args.out else None)
-    print(path)
+    notebook = Path(args.notebook)
+    out = Path(args.out) if args.out else None
+    hand_in = prepare(notebook, args.student, out, replace=args.replace)
+    lines, passed = ([], True) if args.no_check else _visible_tests(notebook)
+    missing = unanswered(hand_in.notebook)
+    if missing:
+        lines.append(
+            f"not answered yet: {', '.join(map(repr, missing))} "
+            "(still `raise NotImplementedError()`)"
+        )
+    path = write(hand_in)
+    if hand_in.replaces is not None:
+        lines.append(f"replaced your earlier hand-in (written {hand_in.replaces})")
+    if missing or not passed:
+        lines.append(
+            "the file is written all the same; to hand in a better one, fix the notebook and "
+            "run this again with --replace"
+        )
+    for line in lines:
+        print(_wrapped(line, indent=""), file=sys.stderr)
+    print(path)  # alone on stdout: what a script or the student copies
     return 0
+
+
+def _visible_tests(notebook: Path) -> tuple[list[str], bool]:
+    """Run the notebook's visible tests as ``check`` does: what ``submit`` says of them, and
+    whether all of them passed."""
+    from rlcourse.grading.selfcheck import run_check
+
+    _, results, notes = run_check(
+        notebook, on_test=_progress("running the visible tests first (--no-check skips them):")
+    )
+    total = sum(r.score for r in results)
+    possible = sum(r.max_score for r in results)
+    lines = [f"visible tests: {total:g}/{possible:g} points (hidden tests run at grading)"]
+    lines += [f"error in your code: {n}" for n in notes if n.startswith("answer cell")]
+    failed = [r.grade_id for r in results if r.message]
+    if failed:
+        lines.append(f"failing: {', '.join(failed)} (`rlcourse check {notebook}` says why)")
+    return lines, not failed and not any(n.startswith("answer cell") for n in notes)
 
 
 def _grade(args: argparse.Namespace) -> int:
@@ -160,10 +241,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--timeout", type=int, default=CELL_TIMEOUT, help="seconds per cell")
     p.add_argument("--notebook-timeout", type=int, default=NOTEBOOK_TIMEOUT, help="in all")
     p.set_defaults(run=_check)
-    p = sub.add_parser("submit", help="write the file to hand in")
+    p = sub.add_parser("submit", help="write the file to hand in", description=SUBMIT_HELP)
     p.add_argument("notebook")
     p.add_argument("--student", help="your student id")
     p.add_argument("--out", help="folder for the file (default: the current folder)")
+    p.add_argument(
+        "--replace", action="store_true", help="replace an earlier hand-in of the same name"
+    )
+    p.add_argument(
+        "--no-check",
+        action="store_true",
+        help="do not run the visible tests first (you have just run `rlcourse check`)",
+    )
     p.set_defaults(run=_submit)
     p = sub.add_parser("grade", help="autograde submissions, write feedback and grades.csv")
     p.add_argument("assignment")

@@ -14,6 +14,7 @@ products on one thread while a loop trains.
 from __future__ import annotations
 
 import ctypes
+import functools
 import glob
 import os
 from collections.abc import Iterator
@@ -33,19 +34,14 @@ __all__ = [
     "fast_stepper",
     "fast_vector_env",
     "one_blas_thread",
+    "openblas",
 ]
 
 
-@contextmanager
-def one_blas_thread() -> Iterator[None]:
-    """Run numpy's matrix products on one thread while training.
-
-    The products of a DQN are small (a minibatch times a 128-wide layer): threads cannot speed
-    them up, and on a busy machine OpenBLAS's threads wait on each other and make every update
-    many times slower. ``OPENBLAS_NUM_THREADS=1`` does this for a whole process; here it is
-    done for the training loop only, through the OpenBLAS that numpy's wheels ship, and
-    nothing happens if that library is not found.
-    """
+@functools.cache
+def openblas() -> ctypes.CDLL | None:
+    """The OpenBLAS that numpy's wheels ship (its thread count can be read and set), or
+    ``None`` when numpy uses another BLAS."""
     lib = None
     folder = os.path.join(os.path.dirname(np.__file__), os.pardir, "numpy.libs")
     for path in glob.glob(os.path.join(folder, "*openblas*")):
@@ -55,6 +51,21 @@ def one_blas_thread() -> Iterator[None]:
             lib = candidate
         except (OSError, AttributeError):
             continue
+    return lib
+
+
+@contextmanager
+def one_blas_thread() -> Iterator[None]:
+    """Run numpy's matrix products on one thread while training.
+
+    The products of a DQN, PPO or REINFORCE are small (a minibatch times a 64- or 128-wide
+    layer): threads cannot speed them up, and on a busy machine OpenBLAS's threads wait on
+    each other and make every update many times slower. ``OPENBLAS_NUM_THREADS=1`` does this
+    for a whole process (``make``, ``rlcourse check`` and the grader's kernels set it); here it
+    is done for the training loop only, through :func:`openblas`, so that a trainer run in a
+    plain JupyterLab kernel is as fast. Nothing happens if that library is not found.
+    """
+    lib = openblas()
     if lib is None:
         yield
         return

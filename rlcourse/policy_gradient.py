@@ -30,7 +30,7 @@ import numpy as np
 from rlcourse import nn
 from rlcourse.distributions import Categorical, DiagGaussian
 from rlcourse.evaluation import evaluate
-from rlcourse.fast_stepping import fast_vector_env
+from rlcourse.fast_stepping import fast_vector_env, one_blas_thread
 from rlcourse.progress import progress_bar
 from rlcourse.rollout import returns_to_go
 from rlcourse.vector_rollouts import make_vec_env
@@ -509,7 +509,8 @@ def train(
     else:
         eval_envs = None
     next_eval, update = eval_every, 0
-    with progress_bar(total_steps, desc="REINFORCE", enabled=progress) as bar:
+    # Small matrix products: extra BLAS threads only wait on each other (one_blas_thread).
+    with one_blas_thread(), progress_bar(total_steps, desc="REINFORCE", enabled=progress) as bar:
         while history.steps < total_steps:
             batch = collect_episodes(envs, policy, rng, seed=seed if update == 0 else None)
             update += 1

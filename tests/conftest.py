@@ -7,7 +7,7 @@ import shutil
 import subprocess
 import sys
 import warnings
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import matplotlib
@@ -96,3 +96,21 @@ def built_book() -> Path:
         tail = "\n".join((proc.stdout + proc.stderr).splitlines()[-60:])
         pytest.fail(f"the book build failed (exit {proc.returncode}):\n{tail}")
     return ROOT / "book" / "_build" / "html"
+
+
+@pytest.fixture
+def blas_threads() -> Iterator[Callable[[], int]]:
+    """Give numpy's OpenBLAS two threads for one test (as a plain JupyterLab kernel on a
+    multi-core machine has: ``make test`` itself runs with one) and yield a function that
+    reads the current count; the count is put back afterwards."""
+    from rlcourse.fast_stepping import openblas
+
+    lib = openblas()
+    if lib is None:
+        pytest.skip("numpy does not use the OpenBLAS of its wheels here")
+    before = lib.scipy_openblas_get_num_threads64_()
+    lib.scipy_openblas_set_num_threads64_(2)
+    try:
+        yield lib.scipy_openblas_get_num_threads64_
+    finally:
+        lib.scipy_openblas_set_num_threads64_(before)

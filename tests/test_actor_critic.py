@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from rlcourse.actor_critic import ActorCritic, clipped_surrogate, train, value_loss
+from rlcourse.advantages import gae
 from rlcourse.evaluation import evaluate
 from rlcourse.fast_stepping import CartPoleVectorStepper, fast_vector_env
 from rlcourse.nn import Dense, RMSprop, Sequential, Tanh, numerical_gradient
@@ -235,3 +236,18 @@ def test_continuous_ppo_acts_in_bounds_and_learns_its_std() -> None:
     assert agent.net.continuous and not np.allclose(agent.net.log_std, 0.0)
     a = agent.act(np.array([1.0, 0.0, 0.0], dtype=np.float32))
     assert a.shape == (1,) and -2.0 <= a[0] <= 2.0
+
+
+def test_training_runs_numpy_on_one_blas_thread(blas_threads) -> None:
+    # A kernel in JupyterLab has as many BLAS threads as cores; on a busy machine they only
+    # wait on each other in these small products, so the trainer keeps to one.
+    seen = []
+
+    def advantages(*args):
+        seen.append(blas_threads())
+        return gae(*args)
+
+    train(total_steps=64, n_envs=2, n_steps=16, batch_size=16, n_epochs=1, progress=False,
+          advantage_fn=advantages)  # fmt: skip
+    assert seen and set(seen) == {1}, seen
+    assert blas_threads() == 2, "the count is put back when training ends"

@@ -6,6 +6,8 @@ import numpy as np
 import pytest
 
 from rlcourse.grading.checks import (
+    HINT_PREFIX,
+    MISTAKE_PREFIX,
     NONE_HINT,
     check_close,
     check_probabilities,
@@ -54,6 +56,8 @@ def test_none_gets_the_generic_hint_before_the_tests_own() -> None:
     ]:
         text = _message(check, *args, what="f()", hint="trace decay: gamma * lambda")
         assert NONE_HINT in text and "trace decay" not in text, check.__name__
+        # A missing `return` is a mistake recognised from the value, like a `wrong` entry.
+        assert text.endswith(f"\n{MISTAKE_PREFIX}{NONE_HINT}"), check.__name__
     text = _message(
         check_true, False, what="f()", expected="2", got="None", hint="the max", value=None
     )
@@ -69,6 +73,19 @@ def test_a_specific_hint_is_shown_only_for_the_value_of_its_mistake() -> None:
     # A wrong value of another shape never matches.
     text = _message(check_close, [1.0, 2.0], [0.0, 0.0], what="V", hint="g", wrong=[(1.0, "x")])
     assert "Hint: g" in text
+
+
+def test_a_named_mistake_and_general_advice_are_told_apart_by_their_line() -> None:
+    """The grader's summary counts named mistakes by the line's first words; a student
+    reads either line as advice."""
+    wrong = [(1.25, "R_3 is discounted by gamma**2"), (1.25, "shadowed: the first wins")]
+    named = _message(check_close, 1.25, 2.5, what="G", hint="general", wrong=wrong)
+    assert named.splitlines()[1:] == [f"{MISTAKE_PREFIX}R_3 is discounted by gamma**2"]
+    general = _message(check_close, 3.5, 2.5, what="G", hint="general", wrong=wrong)
+    assert general.splitlines()[1:] == [f"{HINT_PREFIX}general"]
+    assert MISTAKE_PREFIX not in general and HINT_PREFIX not in named
+    # No advice at all: the message is the one line of what was expected and what came back.
+    assert len(_message(check_close, 3.5, 2.5, what="G").splitlines()) == 1
 
 
 def test_close_reports_shape_and_first_mismatch() -> None:

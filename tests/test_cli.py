@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import subprocess
+import time
 from pathlib import Path
 
 import nbformat
@@ -15,9 +16,15 @@ from tests.grading_helpers import release, solution
 A = "ex01-mdp"
 
 
-def run(*args: str, cwd: Path = ROOT) -> subprocess.CompletedProcess[str]:
+def run(
+    *args: str, cwd: Path = ROOT, env: dict[str, str] | None = None
+) -> subprocess.CompletedProcess[str]:
     return subprocess.run(
-        [str(BIN / "rlcourse"), *args], cwd=cwd, env=tool_env(), capture_output=True, text=True
+        [str(BIN / "rlcourse"), *args],
+        cwd=cwd,
+        env=env or tool_env(),
+        capture_output=True,
+        text=True,
     )
 
 
@@ -176,3 +183,138 @@ def test_check_runs_the_release_tests_not_edited_ones(tmp_path) -> None:
     assert proc.returncode == 1, proc.stdout
     assert "0/2" in proc.stdout
     assert "test cell 'test_discounted_return' was edited" in proc.stdout
+
+
+BLAS_VARS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+def test_check_gives_the_kernel_one_blas_thread(tmp_path) -> None:
+    def asks(nb) -> None:  # noqa: ANN001
+        c = _source(nb, "discounted_return")
+        c.source = (
+            f"import os\nassert [os.environ.get(k) for k in {BLAS_VARS!r}] == ['1'] * 3, "
+            f"{{k: os.environ.get(k) for k in {BLAS_VARS!r}}}\n" + c.source
+        )
+
+    # `make test` runs with one thread itself: the check must not rely on its parent for it.
+    env = {k: v for k, v in tool_env().items() if k not in BLAS_VARS}
+    proc = run("check", str(_nb_with(tmp_path, "threads", asks)), env=env)
+    assert "error in your code" not in proc.stdout, proc.stdout
+    assert proc.returncode == 0 and "total: 10/10" in proc.stdout, proc.stdout + proc.stderr
+
+
+@pytest.fixture(scope="module")
+def slow_and_broken(tmp_path_factory) -> dict:
+    """``check`` of a notebook with a broadcasting error in the student's code, a wrong value
+    caught by a check helper, and a last answer cell that takes 4 s: what it printed, and
+    whether the process was still running when the first test's line arrived."""
+    nb = solution(A)
+    _source(nb, "discounted_return").source = (
+        "import numpy as np\n\ndef discounted_return(rewards, gamma):\n"
+        "    weights = gamma ** np.arange(len(rewards) + 1)\n"
+        "    return float(np.sum(np.asarray(rewards) * weights))\n"
+    )
+    _source(nb, "epsilon_soft_policy").source = (
+        "import numpy as np\n\ndef epsilon_soft_policy(actions, n_actions, epsilon):\n"
+        "    return np.full((len(actions), n_actions), 1.0 / n_actions)\n"
+    )
+    slow = _source(nb, "mc_value_estimate")
+    slow.source = "import time\ntime.sleep(4)\n" + slow.source
+    path = tmp_path_factory.mktemp("slow") / f"{A}.ipynb"
+    nbformat.write(nb, path)
+    proc = subprocess.Popen(
+        [str(BIN / "rlcourse"), "check", str(path)],
+        cwd=ROOT,
+        env=tool_env(),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    first, running_then = "", None
+    for line in proc.stderr:
+        if line.startswith("  test_"):
+            first, running_then = line, proc.poll() is None
+            break
+    out, rest = proc.communicate(timeout=120)
+    return dict(
+        first=first,
+        running_then=running_then,
+        stderr=first + rest,
+        stdout=out,
+        returncode=proc.returncode,
+    )
+
+
+def test_check_prints_each_test_as_it_ends(slow_and_broken) -> None:
+    check = slow_and_broken
+    assert check["first"] == "  test_discounted_return ... 0/2 ValueError\n", check["stderr"]
+    assert check["running_then"], "the first test's line came only when the notebook had ended"
+    lines = [ln for ln in check["stderr"].splitlines() if ln.startswith("  test_")]
+    assert lines == [
+        "  test_discounted_return ... 0/2 ValueError",
+        "  test_recycling_robot ... 3/3",
+        "  test_epsilon_soft_policy ... 0/2 AssertionError",
+        "  test_mc_value_estimate ... 3/3",
+    ], check["stderr"]
+    assert "test_epsilon_soft_policy  0/2     FAIL" in check["stdout"], "the table is kept"
+    assert "total: 6/10" in check["stdout"] and check["returncode"] == 1
+
+
+def test_check_shows_the_line_of_the_students_code_that_raised(slow_and_broken) -> None:
+    out = slow_and_broken["stdout"]
+    sections = out.split("\ntest_")
+    broadcast = next(s for s in sections if s.startswith("discounted_return:"))
+    assert "ValueError: operands could not be broadcast" in broadcast, out
+    assert "answer cell 'discounted_return', line 5, in discounted_return" in broadcast, out
+    assert "return float(np.sum(np.asarray(rewards) * weights))" in broadcast, out
+    assert "test cell 'test_discounted_return', line 1" in broadcast, out
+    verdict = next(s for s in sections if s.startswith("epsilon_soft_policy:"))
+    assert "where it was raised" not in verdict, "a check's own verdict needs no traceback"
+    assert "\x1b[" not in out and "Traceback" not in out, out
+
+
+def _submit_stderr(proc: subprocess.CompletedProcess[str]) -> str:
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    return " ".join(proc.stderr.split())  # wrapped to the terminal
+
+
+def test_submit_says_the_points_and_what_is_not_answered(files, tmp_path) -> None:
+    proc = run("submit", str(files["release"]), "--student", "s1", "--out", str(tmp_path))
+    said = _submit_stderr(proc)
+    path = Path(proc.stdout.strip())
+    assert path == tmp_path / f"{A}--s1.ipynb" and path.is_file(), "written all the same"
+    assert "visible tests: 0/10 points" in said, said
+    assert "  test_discounted_return ... 0/2 NotImplementedError" in proc.stderr, proc.stderr
+    assert (
+        "not answered yet: 'discounted_return', 'recycling_robot', 'epsilon_soft_policy', "
+        "'mc_value_estimate'" in said
+    ), said
+    full = run("submit", str(files["solution"]), "--student", "s2", "--out", str(tmp_path))
+    said = _submit_stderr(full)
+    assert "visible tests: 10/10 points" in said and "not answered" not in said, said
+
+
+def test_submit_keeps_an_earlier_hand_in_unless_told_to_replace_it(files, tmp_path) -> None:
+    first = run(
+        "submit", str(files["release"]), "--student", "s1", "--out", str(tmp_path), "--no-check"
+    )
+    said = _submit_stderr(first)
+    assert "visible tests" not in said and "not answered yet" in said, said
+    path = Path(first.stdout.strip())
+    earlier = path.read_bytes()
+    again = run("submit", str(files["solution"]), "--student", "s1", "--out", str(tmp_path))
+    assert_one_line_error(again, "exists", "earlier hand-in", "--replace")
+    assert path.read_bytes() == earlier, "the earlier hand-in is kept as it was"
+    assert sorted(tmp_path.iterdir()) == [path], "and no second file a glob would grade"
+    time.sleep(1.1)  # the time inside is to the second
+    replaced = run(
+        "submit", str(files["solution"]), "--student", "s1", "--out", str(tmp_path),
+        "--replace", "--no-check",
+    )  # fmt: skip
+    said = _submit_stderr(replaced)
+    stamp = json.loads(earlier)["metadata"]["rlcourse"]["submitted_at"]
+    assert f"replaced your earlier hand-in (written {stamp})" in said, said
+    assert Path(replaced.stdout.strip()) == path and path.read_bytes() != earlier
+    helped = run("submit", "--help")
+    text = " ".join(helped.stdout.split())
+    assert "--replace" in text and "--no-check" in text and "it is kept" in text, text

@@ -179,3 +179,18 @@ def test_policy_backward_is_the_gradient_of_the_surrogate_loss(kind: str) -> Non
     analytic = [g.copy() for g in policy.gradients()]
     for p, g in zip(policy.parameters(), analytic, strict=True):
         np.testing.assert_allclose(g, nn.numerical_gradient(loss, p), rtol=1e-5, atol=1e-8)
+
+
+def test_training_runs_numpy_on_one_blas_thread(blas_threads, monkeypatch) -> None:
+    seen = []
+    weights = pg.pg_weights
+
+    def recorded(*args):
+        seen.append(blas_threads())
+        return weights(*args)
+
+    monkeypatch.setattr(pg, "pg_weights", recorded)
+    pg.train("CartPole-v1", total_steps=200, episodes_per_update=2, progress=False,
+             eval_every=10_000)  # fmt: skip
+    assert seen and set(seen) == {1}, seen
+    assert blas_threads() == 2, "the count is put back when training ends"

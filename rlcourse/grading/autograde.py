@@ -1,5 +1,11 @@
-"""Grade one submission: rebuild its notebook from the exercise, run it in a sandboxed kernel,
-score its test cells, write its feedback. One call per submission, in a worker process.
+"""Grade one submission: rebuild its notebook from the exercise, run it in two sandboxed
+kernels, score its test cells, write its feedback. One call per submission, in a worker process.
+
+The student's kernel runs the answer cells (and the exercise's locked set-up cells); the
+trusted kernel runs the test cells, calling the student's functions through
+:mod:`rlcourse.grading.evidence`, and its run alone decides the scores. The notebook the trusted
+kernel runs is made here (:func:`split`): each cell of the student's becomes a call that runs it
+in the student's kernel, and after the run the cells get their own source back for the feedback.
 
 The grader owns everything that decides a score. What the student handed in contributes only
 the *source of its answer cells* (and the ordinary cells it added); the test cells, their
@@ -12,7 +18,10 @@ kernel's execute reply.
 
 from __future__ import annotations
 
+import ast
 import hashlib
+import json
+import os
 import shutil
 import tempfile
 import time
@@ -21,6 +30,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import nbformat
+from jupyter_core.utils import run_sync
 from nbformat.notebooknode import NotebookNode
 from nbformat.v4 import new_code_cell
 from nbgrader.preprocessors import LimitOutput
@@ -35,6 +45,7 @@ from rlcourse.grading.notebooks import (
     repair,
     test_cells,
 )
+from rlcourse.grading.own_work import own_work, redacted_package
 from rlcourse.grading.preprocessors import BoundedExecute, StderrNotCounted
 from rlcourse.grading.results import (
     CellResult,
@@ -43,7 +54,12 @@ from rlcourse.grading.results import (
     save_result,
     snapshot_path,
 )
-from rlcourse.grading.sandbox import Limits, SandboxKernelManager, prepare_scratch
+from rlcourse.grading.sandbox import (
+    Limits,
+    SandboxKernelManager,
+    TrustedKernelManager,
+    prepare_scratch,
+)
 from rlcourse.grading.selfcheck import cell_error, error_message
 
 
@@ -136,52 +152,240 @@ def prepare(
     return nb, notes
 
 
+HANDLE = "_rlcourse_student"
+
+
+def answer_names(source: NotebookNode) -> list[str]:
+    """The top-level names the instructor's answer cells define (functions, classes,
+    constants): the names a test cell may call, bound in the trusted kernel to the student's."""
+    names: list[str] = []
+    for cell in source.cells:
+        meta = cell.get("metadata", {}).get("nbgrader", {})
+        if cell.cell_type != "code" or not meta.get("solution") or meta.get("grade"):
+            continue
+        try:
+            tree = ast.parse(cell.source)
+        except SyntaxError:
+            continue
+        for node in tree.body:
+            found = []
+            if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef | ast.ClassDef):
+                found = [node.name]
+            elif isinstance(node, ast.Assign | ast.AnnAssign):
+                targets = node.targets if isinstance(node, ast.Assign) else [node.target]
+                found = [n.id for t in targets for n in ast.walk(t) if isinstance(n, ast.Name)]
+            names += [n for n in found if n not in names]
+    return names
+
+
+def student_side_names(source: NotebookNode) -> list[str]:
+    """Functions of the locked set-up cells marked ``@student_side``
+    (:mod:`rlcourse.grading.harness`): at grading they run in the student's kernel."""
+    names = []
+    for cell in source.cells:
+        meta = cell.get("metadata", {}).get("nbgrader", {})
+        if cell.cell_type != "code" or meta.get("solution") or is_test_cell(cell):
+            continue
+        try:
+            tree = ast.parse(cell.source)
+        except SyntaxError:
+            continue
+        for node in tree.body:
+            if isinstance(node, ast.FunctionDef) and any(
+                (isinstance(d, ast.Name) and d.id == "student_side")
+                or (isinstance(d, ast.Attribute) and d.attr == "student_side")
+                for d in node.decorator_list
+            ):
+                names.append(node.name)
+    return names
+
+
+def split(
+    nb: NotebookNode, names: list[str], *, connection: Path, socket_path: Path, cells_file: Path
+) -> tuple[NotebookNode, dict[int, str], dict[int, str]]:
+    """The notebook the trusted kernel runs, the cells the student's kernel runs (by their
+    index in it), and the source each changed cell had.
+
+    Test cells stay as they are. Every other code cell runs in the student's kernel; a locked
+    set-up cell runs in both (test cells use what it defines). After each cell of the
+    student's, ``names`` are bound in the trusted kernel to the student's kernel's.
+    """
+    trusted = deepcopy(nb)
+    first = new_code_cell(
+        "import rlcourse.grading.evidence as _rlcourse_evidence\n"
+        f"{HANDLE} = _rlcourse_evidence.connect({str(connection)!r}, {str(socket_path)!r}, "
+        f"{str(cells_file)!r})\n"
+    )
+    trusted.cells.insert(0, first)
+    student: dict[int, str] = {}
+    for index, cell in enumerate(trusted.cells):
+        if index == 0 or cell.cell_type != "code" or is_test_cell(cell):
+            continue
+        meta = cell.metadata.get("nbgrader", {})
+        student[index] = cell.source
+        call = f"{HANDLE}.run_cell({index}, {names!r})\n"
+        locked = bool(meta.get("locked")) and not meta.get("solution")
+        # A set-up cell runs here first: then the names it defines that run in the student's
+        # kernel (harness functions marked `student_side`) are bound to the student's.
+        cell.source = f"{cell.source}\n{call}" if locked else call
+    return trusted, student, dict(student)
+
+
+def join(trusted: NotebookNode, originals: dict[int, str]) -> tuple[NotebookNode, str]:
+    """The trusted run as the student's notebook: the grader's first cell removed (its error,
+    if any, returned as the reason the run stopped) and every cell's own source back."""
+    for index, source in originals.items():
+        trusted.cells[index].source = source
+    first = trusted.cells.pop(0)
+    reason = ""
+    err = cell_error(first)
+    if err:
+        reason = "the grader could not reach the notebook's kernel: " + err.splitlines()[0]
+    return trusted, reason
+
+
 class _Watched(BoundedExecute):
-    """Remember the kernel's execute reply of every cell (its status backs up the outputs)."""
+    """Remember the kernel's execute reply of every cell (its status backs up the outputs),
+    and start the student's kernel beside the trusted one.
+
+    Time and CPU count both kernels: a test cell's time is mostly the student's code running
+    in the student's kernel.
+    """
+
+    student_km: SandboxKernelManager | None = None
 
     def preprocess(self, nb, resources=None, km=None):  # noqa: ANN001, ANN201
         self.replies: dict[int, str] = {}
         self.on_cell_executed = self._record
+        self._student_pid = None
         return super().preprocess(nb, resources, km=km)
 
     async def async_start_new_kernel_client(self):  # noqa: ANN201 -- nbclient's
+        student = self.student_km
+        if student is not None:  # both kernels start at once; the student's is waited for below
+            await student.start_kernel(extra_arguments=list(self.extra_arguments))
         client = await super().async_start_new_kernel_client()
+        if student is not None:
+            probe = student.client()
+            probe.start_channels()
+            try:
+                await probe.wait_for_ready(timeout=self.startup_timeout)
+            finally:
+                probe.stop_channels()
+            student.lock_scratch()
         lock = getattr(self.km, "lock_scratch", None)
         if lock is not None:  # the kernel's sockets exist now: no more files there
             lock()
         return client
 
+    # nbclient's synchronous set-up calls the base class's coroutine through a wrapper made
+    # when the class was defined: without this line the override above never runs.
+    start_new_kernel_client = run_sync(async_start_new_kernel_client)
+
     def _record(self, cell, cell_index, execute_reply):  # noqa: ANN001, ANN202
         self.replies[cell_index] = (execute_reply or {}).get("content", {}).get("status", "")
         self.cpu = max(getattr(self, "cpu", 0.0), self.kernel_cpu())
 
+    def _student(self) -> int | None:
+        if self._student_pid is None and self.student_km is not None:
+            self._student_pid = _kernel_pid(self.student_km)
+        return self._student_pid
+
+    def _queue_wait(self) -> float:
+        return super()._queue_wait() + _queue_wait_of(self._student())
+
+    def kernel_cpu(self) -> float:
+        return super().kernel_cpu() + _cpu_of(self._student())
+
+
+def _kernel_pid(km: SandboxKernelManager) -> int | None:
+    finder = BoundedExecute()
+    finder.km = km
+    return finder._find_kernel()
+
+
+def _queue_wait_of(pid: int | None) -> float:
+    if pid is None:
+        return 0.0
+    try:
+        return int(Path(f"/proc/{pid}/schedstat").read_text().split()[1]) / 1e9
+    except (OSError, ValueError, IndexError):
+        return 0.0
+
+
+def _cpu_of(pid: int | None) -> float:
+    if pid is None:
+        return 0.0
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+        return sum(int(f) for f in fields[11:15]) / os.sysconf("SC_CLK_TCK")
+    except (OSError, ValueError, IndexError):
+        return 0.0
+
 
 def execute(
-    nb: NotebookNode, *, scratch: Path, uid: int | None, job: Job
-) -> tuple[NotebookNode, dict[int, str], str]:
-    """Run ``nb`` in a sandboxed kernel; return it executed, the reply statuses, why the
-    run stopped early ('' if it did not) and the kernel's CPU seconds up to its last cell."""
+    nb: NotebookNode,
+    *,
+    scratch: Path,
+    uid: int | None,
+    job: Job,
+    names: list[str],
+    package_copy: Path | None = None,
+) -> tuple[NotebookNode, dict[int, str], str, float]:
+    """Run ``nb``: its test cells in the trusted kernel, everything else in the student's
+    (both sandboxed); return it executed, the reply statuses, why the run stopped early ('' if
+    it did not) and both kernels' CPU seconds up to the last cell."""
+    student_dir, trusted_dir = scratch / "student", scratch / "trusted"
+    prepare_scratch(student_dir, uid)
+    prepare_scratch(trusted_dir, None)
+    cells_file = trusted_dir / "cells.json"
+    connection = student_dir / "kernel.json"
+    trusted_nb, cells, originals = split(
+        nb,
+        names,
+        connection=connection,
+        socket_path=student_dir / "evidence.sock",
+        cells_file=cells_file,
+    )
+    cells_file.write_text(json.dumps({str(k): v for k, v in cells.items()}))
+    limits = vars(Limits.for_notebook(job.notebook_timeout))
+    student_km = SandboxKernelManager(
+        scratch=str(student_dir),
+        uid=-1 if uid is None else uid,
+        isolated=job.isolated,
+        limits=limits,
+        package_copy=str(package_copy or ""),
+    )
     config = Config()
     config.BoundedExecute.timeout = job.cell_timeout
     config.BoundedExecute.notebook_timeout = job.notebook_timeout
-    config.SandboxKernelManager.scratch = str(scratch)
-    config.SandboxKernelManager.uid = -1 if uid is None else uid
-    config.SandboxKernelManager.isolated = job.isolated
-    config.SandboxKernelManager.limits = vars(Limits.for_notebook(job.notebook_timeout))
-    executor = _Watched(config=config, kernel_manager_class=SandboxKernelManager)
+    config.TrustedKernelManager.scratch = str(trusted_dir)
+    config.TrustedKernelManager.uid = -1
+    config.TrustedKernelManager.isolated = job.isolated
+    config.TrustedKernelManager.limits = limits
+    config.TrustedKernelManager.shared = str(student_dir)
+    executor = _Watched(config=config, kernel_manager_class=TrustedKernelManager)
+    executor.student_km = student_km
     executor.allow_errors = True
     executor.interrupt_on_timeout = True
     # Killing the sandbox ends its pid namespace and every process in it at once; a graceful
     # shutdown only adds the kernel's exit handlers and jupyter_client's polling (~0.7 s).
     executor.shutdown_kernel = "immediate"
     executor.log.setLevel("CRITICAL")
-    resources = {"metadata": {"path": str(scratch / "work")}, "nbgrader": {}}
+    resources = {"metadata": {"path": str(trusted_dir / "work")}, "nbgrader": {}}
     stopped = ""
     try:
-        nb, resources = executor.preprocess(nb, resources)
+        trusted_nb, resources = executor.preprocess(trusted_nb, resources)
     except Exception as err:  # a kernel that died, or one that stopped answering
         stopped = _stop_reason(err)
-    return nb, getattr(executor, "replies", {}), stopped, getattr(executor, "cpu", 0.0)
+    finally:
+        cpu = max(getattr(executor, "cpu", 0.0), 0.0)
+        if student_km.has_kernel:
+            run_sync(student_km.shutdown_kernel)(now=True)
+    nb, reason = join(trusted_nb, originals)
+    stopped = stopped or reason
+    replies = {i - 1: v for i, v in getattr(executor, "replies", {}).items() if i > 0}
+    return nb, replies, stopped, cpu
 
 
 def _stop_reason(err: BaseException) -> str:
@@ -258,8 +462,12 @@ def run_job(job: Job, uid: int | None = None) -> StudentResult:
     uid = uid if job.isolated else None
     scratch = Path(tempfile.mkdtemp(prefix=scratch_prefix(out), dir="/tmp"))
     try:
-        prepare_scratch(scratch, uid)
-        nb, replies, stopped, cpu = execute(nb, scratch=scratch, uid=uid, job=job)
+        scratch.chmod(0o700)
+        names = answer_names(source) + student_side_names(source)
+        hidden = redacted_package(own_work(source)) if job.isolated else None
+        nb, replies, stopped, cpu = execute(
+            nb, scratch=scratch, uid=uid, job=job, names=names, package_copy=hidden
+        )
     finally:
         shutil.rmtree(scratch, ignore_errors=True)
     nb, resources = StderrNotCounted().preprocess(nb, {})

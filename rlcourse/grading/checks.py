@@ -1,8 +1,8 @@
 """Assertions for exercise test cells that teach.
 
 Each check raises :class:`AssertionError` with a message in three parts: what was expected,
-what came back, and (when given) the likely mistake. A student reads that message in
-``rlcourse check`` and in the feedback file, so it is the main way a test cell teaches.
+what came back, and (when given) advice. A student reads that message in ``rlcourse check``
+and in the feedback file, so it is the main way a test cell teaches.
 
 Two rules keep the hints honest:
 
@@ -12,6 +12,12 @@ Two rules keep the hints honest:
 - A hint about one particular mistake is attached to the value that mistake produces
   (``wrong=[(value, hint), ...]`` of :func:`check_close`), so it is shown only when that value
   came back; ``hint`` is the general advice shown otherwise.
+
+The advice line says which of the two it is: a mistake recognised from the value (a
+``wrong`` entry, or ``None``) is written ``Likely mistake: ...`` (:data:`MISTAKE_PREFIX`),
+general advice ``Hint: ...`` (:data:`HINT_PREFIX`). To a student both read as advice; the
+grader's summary counts the first kind per question, so the instructor learns how many students
+made each known mistake (:mod:`rlcourse.grading.mistakes`).
 """
 
 from __future__ import annotations
@@ -23,6 +29,8 @@ from typing import Any
 import numpy as np
 
 __all__ = [
+    "HINT_PREFIX",
+    "MISTAKE_PREFIX",
     "NONE_HINT",
     "check_close",
     "check_probabilities",
@@ -33,6 +41,10 @@ __all__ = [
 ]
 
 NONE_HINT = "the function returned None: did you forget `return`?"
+#: Starts the line of a message that names a mistake recognised from the value returned.
+MISTAKE_PREFIX = "Likely mistake: "
+#: Starts the line of a message that gives the test's general advice.
+HINT_PREFIX = "Hint: "
 
 _MISSING = object()
 
@@ -50,16 +62,19 @@ def _fmt(value: Any, max_items: int = 12) -> str:
     return repr(value)
 
 
-def _message(what: str, expected: str, got: str, hint: str) -> str:
+def _message(what: str, expected: str, got: str, hint: str, *, mistake: str = "") -> str:
+    """The message of a failed check; a recognised ``mistake`` is said instead of ``hint``."""
     lines = [f"{what}: expected {expected}, got {got}."]
-    if hint:
-        lines.append(f"Hint: {hint}")
+    if mistake:
+        lines.append(f"{MISTAKE_PREFIX}{mistake}")
+    elif hint:
+        lines.append(f"{HINT_PREFIX}{hint}")
     return "\n".join(lines)
 
 
 def _fail_if_none(value: Any, what: str, expected: str) -> None:
     if value is None:
-        raise AssertionError(_message(what, expected, "None", NONE_HINT))
+        raise AssertionError(_message(what, expected, "None", "", mistake=NONE_HINT))
 
 
 def _is_real_scalar(value: Any) -> bool:
@@ -161,7 +176,8 @@ def check_close(
     ----------
     wrong : sequence of (value, hint)
         Values that known mistakes produce, each with the hint for that mistake; when
-        ``actual`` matches one (within the same tolerance) its hint replaces ``hint``.
+        ``actual`` matches one (within the same tolerance) its hint replaces ``hint``, on a
+        line of its own that starts with :data:`MISTAKE_PREFIX`. The first match wins.
     """
     expected_arr = np.asarray(expected, dtype=float)
     _fail_if_none(actual, what, _fmt(expected_arr))
@@ -182,10 +198,7 @@ def check_close(
     close = np.isclose(actual_arr, expected_arr, atol=atol, rtol=rtol, equal_nan=False)
     if np.all(close):
         return
-    for value, specific in wrong:
-        if _matches(actual_arr, value, atol, rtol):
-            hint = specific
-            break
+    mistake = next((text for value, text in wrong if _matches(actual_arr, value, atol, rtol)), "")
     detail = _fmt(actual_arr)
     if actual_arr.ndim == 0:
         diff = float(actual_arr - expected_arr)
@@ -201,7 +214,7 @@ def check_close(
             f"got {actual_arr[first]:.6g}, difference {diff:.3g}, tolerance {tol:.3g}; "
             f"{len(bad)} of {actual_arr.size} entries differ)"
         )
-    raise AssertionError(_message(what, _fmt(expected_arr), detail, hint))
+    raise AssertionError(_message(what, _fmt(expected_arr), detail, hint, mistake=mistake))
 
 
 def check_probabilities(

@@ -24,6 +24,10 @@ STATE_DIR = "grading"
 CELL_TIMEOUT = 30
 #: Seconds a whole notebook may run; later cells then fail at once.
 NOTEBOOK_TIMEOUT = 180
+#: The environment a student's kernel gets for its maths libraries: one thread each, as in the
+#: grader's sandbox. A multithreaded BLAS only slows the exercises' small products on a shared
+#: machine, so ``rlcourse check`` would otherwise time a notebook differently from grading.
+ONE_THREAD_ENV = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 
 
 def find_root(start: Path | None = None) -> Path:

@@ -3,8 +3,9 @@
 - ``grades-questions.csv``: one row per student with each question's points, the total, the
   submission time and whether it was late against the due date given to ``grade``.
 - ``summary.html``: one page: the score distribution of each question as a small bar chart
-  (inline SVG: no script, no network), and every submission that failed, or was graded with
-  a note, and why.
+  (inline SVG: no script, no network), what went wrong in each question (the named mistakes
+  and the other failures, counted by :mod:`rlcourse.grading.mistakes`), and every submission
+  that failed, or was graded with a note, and why.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from pathlib import Path
 from nbgrader.api import Gradebook
 
 from rlcourse.grading.course import source_notebook_path
+from rlcourse.grading.mistakes import question_titles, section_html, tally
 from rlcourse.grading.notebooks import read_notebook, test_cells
 from rlcourse.grading.results import load_result, result_path, write_atomic
 
@@ -75,10 +77,8 @@ def write_reports(
     problems: list[str],
 ) -> None:
     """Write ``grades-questions.csv`` and ``summary.html`` for ``assignment`` into ``out``."""
-    questions = [
-        c.metadata.nbgrader["grade_id"]
-        for c in test_cells(read_notebook(source_notebook_path(root, assignment)))
-    ]
+    source = read_notebook(source_notebook_path(root, assignment))
+    questions = [c.metadata.nbgrader["grade_id"] for c in test_cells(source)]
     rows = _rows(url, assignment, questions, due)
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
@@ -103,9 +103,16 @@ def write_reports(
         )
     totals = Counter(r["score"] for r in rows)
     max_total = max((r["max_score"] for r in rows), default=0.0)
+    results = {r["student"]: load_result(result_path(out, assignment, r["student"])) for r in rows}
+    ran = [result for result in results.values() if result is not None and result.cells]
+    mistakes = section_html(
+        tally(ran, questions),
+        question_titles(source),
+        not_run=sum(1 for result in results.values() if result is not None and not result.cells),
+    )
     flagged = []
     for r in rows:
-        result = load_result(result_path(out, assignment, r["student"]))
+        result = results[r["student"]]
         notes = result.notes if result else []
         if notes or (r["late"] == "yes"):
             why = "; ".join(notes) + (" (late)" if r["late"] == "yes" else "")
@@ -118,12 +125,15 @@ def write_reports(
         f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>{assignment}: summary"
         "</title><style>body{font-family:sans-serif;max-width:60em;margin:1em auto}"
         "figure{display:inline-block;margin:0 1em 1em 0}td{padding:2px 8px;vertical-align:top}"
+        ".mistakes h3{margin-bottom:.2em}.mistakes li{margin:.15em 0}"
+        ".mistakes code{white-space:pre-wrap;overflow-wrap:anywhere}"
         "</style></head><body>"
         f"<h1>{assignment}: {len(rows)} submissions</h1>"
         f"<p>Due: {due.isoformat() if due else 'not given'}. Mean score "
         f"{sum(r['score'] for r in rows) / max(len(rows), 1):.2f} / {max_total:g}.</p>"
         f"<h2>Total</h2>{_bars(totals, max_total, width=440)}"
         f"<h2>Per question</h2>{''.join(charts)}"
+        f"{mistakes}"
         f"<h2>Submissions with notes ({len(flagged)})</h2>"
         f"<table><tr><th>student</th><th>score</th><th>why</th></tr>{''.join(flagged)}</table>"
         f"<h2>Files not graded, and duplicates</h2><ul>{others or '<li>none</li>'}</ul>"

@@ -14,7 +14,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 #: Bump when a change of the grader may change a score: results on disk are then redone.
-GRADER_VERSION = "2"
+GRADER_VERSION = "3"
 
 
 def digest(*parts: bytes | str) -> str:

@@ -138,9 +138,18 @@ def _parents(path: Path) -> list[Path]:
 
 
 def bwrap_command(
-    command: list[str], *, scratch: Path, uid: int | None, limits: Limits
+    command: list[str],
+    *,
+    scratch: Path,
+    uid: int | None,
+    limits: Limits,
+    shared: Path | None = None,
+    package_copy: Path | None = None,
 ) -> list[str]:
-    """``command`` wrapped in a bubblewrap sandbox whose only writable place is ``scratch``."""
+    """``command`` wrapped in a bubblewrap sandbox whose only writable place is ``scratch``
+    (and ``shared``: the student's kernel's folder, which the trusted kernel reaches).
+    ``package_copy`` is bound where the ``rlcourse`` package is (the copy a graded student's
+    kernel gets, :mod:`rlcourse.grading.own_work`)."""
     exe = _bwrap()
     if exe is None:
         raise UserError("bwrap is not installed; " + HOW_TO_ENABLE)
@@ -160,13 +169,16 @@ def bwrap_command(
     package = Path(rlcourse.__file__).resolve().parent
     readable = {Path(sys.base_prefix).resolve(), Path(sys.prefix).resolve(), package}
     made: set[Path] = {Path("/tmp")}
-    for path in sorted(readable) + [scratch]:
+    writable = [scratch] if shared is None else [scratch, shared]
+    for path in sorted(readable) + writable:
         for parent in _parents(path):
             if parent not in made and not any(parent == r for r in readable):
                 args += ["--perms", "0755", "--dir", str(parent)]
                 made.add(parent)
-        if path == scratch:
+        if path in writable:
             args += ["--bind", str(path), str(path)]
+        elif path == package and package_copy is not None:
+            args += ["--ro-bind", str(package_copy), str(path)]
         else:
             args += ["--ro-bind", str(path), str(path)]
     debugger = _debugger_dir()
@@ -322,15 +334,24 @@ class SandboxKernelManager(AsyncKernelManager):
     )
     limits = Dict({}, help="Limits fields (see rlcourse.grading.sandbox.Limits).").tag(config=True)
     isolated = Bool(True, help="False runs a plain kernel (isolation: none).").tag(config=True)
+    shared = Unicode(
+        "",
+        help="A second writable folder (the trusted kernel's view of the "
+        "student's kernel's folder).",
+    ).tag(config=True)
+    package_copy = Unicode(
+        "", help="A copy of the package to bind in its place (see rlcourse.grading.own_work)."
+    ).tag(config=True)
     client_factory = Type(SandboxKernelClient, klass=AsyncKernelClient)
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
         self.kernel_name = "python3"
+        if self.scratch:
+            self.connection_file = str(Path(self.scratch) / "kernel.json")
         if self.isolated and self.scratch:
             self.transport = "ipc"
             self.ip = str(Path(self.scratch) / "k")
-            self.connection_file = str(Path(self.scratch) / "kernel.json")
 
     @property
     def kernel_spec(self):  # noqa: ANN201 -- jupyter_client's KernelSpec
@@ -347,8 +368,15 @@ class SandboxKernelManager(AsyncKernelManager):
         if not self.isolated:
             return cmd
         uid = None if self.uid < 0 else self.uid
+        shared = Path(self.shared) if self.shared else None
+        copy = Path(self.package_copy) if self.package_copy else None
         return bwrap_command(
-            cmd, scratch=Path(self.scratch), uid=uid, limits=Limits(**self.limits)
+            cmd,
+            scratch=Path(self.scratch),
+            uid=uid,
+            limits=Limits(**self.limits),
+            shared=shared,
+            package_copy=copy,
         )
 
     def lock_scratch(self) -> None:
@@ -374,3 +402,9 @@ class SandboxKernelManager(AsyncKernelManager):
         with open(Path(self.scratch) / "kernel.log", "ab") as log:
             kw["stderr"] = log
             await super()._async_launch_kernel(kernel_cmd, **kw)
+
+
+class TrustedKernelManager(SandboxKernelManager):
+    """The kernel that runs the test cells and decides the scores: never any student code
+    (see :mod:`rlcourse.grading.evidence`). It is sandboxed too (no network, no course
+    folder), and reaches the student's kernel through ``shared``, that kernel's folder."""

@@ -141,11 +141,12 @@ CASES = [
         "returns the objective and its gradient, not the loss to minimise",
     ),
     Wrong(
-        "agent-default-pieces-only",
+        "agent-ignores-budget",
         "make_agent",
         "def make_agent(seed, total_steps):\n"
-        "    return train('CartPole-v1', total_steps=2_000, seed=seed, progress=False)\n",
+        "    return train('CartPole-v1', total_steps=2_000, seed=seed, progress=False,\n"
+        "                 advantage_fn=gae, surrogate_fn=ppo_clip_loss)\n",
         ("test_make_agent",),
-        "ignores the step budget (and the student's pieces): 2 000 steps do not balance the pole",
+        "ignores the step budget: 2 000 steps do not balance the pole",
     ),
 ]
