@@ -212,7 +212,12 @@ def split(
     """
     trusted = deepcopy(nb)
     first = new_code_cell(
+        # A test may shadow IPython's own names (ex08 has a `_oh`): put them back, then clear
+        # what the last notebook left.
+        "get_ipython().init_user_ns()\n"
+        "get_ipython().reset(new_session=False)\n"
         "import rlcourse.grading.evidence as _rlcourse_evidence\n"
+        "_rlcourse_evidence.close_all()\n"
         f"{HANDLE} = _rlcourse_evidence.connect({str(connection)!r}, {str(socket_path)!r}, "
         f"{str(cells_file)!r})\n"
     )
@@ -294,8 +299,11 @@ class _Watched(BoundedExecute):
     def _queue_wait(self) -> float:
         return super()._queue_wait() + _queue_wait_of(self._student())
 
+    cpu_at_start = 0.0
+
     def kernel_cpu(self) -> float:
-        return super().kernel_cpu() + _cpu_of(self._student())
+        """CPU seconds of this notebook in both kernels (the trusted one serves many)."""
+        return super().kernel_cpu() - self.cpu_at_start + _cpu_of(self._student())
 
 
 def _kernel_pid(km: SandboxKernelManager) -> int | None:
@@ -323,6 +331,75 @@ def _cpu_of(pid: int | None) -> float:
         return 0.0
 
 
+class TrustedPool:
+    """The trusted kernel of one worker, kept from one submission to the next.
+
+    It never runs student code, so nothing a submission does can change it: what a submission
+    sends is data, and the kernel's namespace is cleared before the next submission's tests
+    (only imported modules stay, which is what saves the half second of CPU a kernel costs to
+    start). It is started anew after a submission whose run was cut short (a time-out, a
+    kernel that died) and after ``MAX_USES`` submissions or ``MAX_CPU`` seconds of its CPU,
+    and shut down when the worker ends.
+    """
+
+    MAX_USES = 100
+    MAX_CPU = 200.0
+
+    def __init__(self) -> None:
+        self.km: TrustedKernelManager | None = None
+        self.base: Path | None = None
+        self.key: tuple = ()
+        self.uses = 0
+        self.cpu_at_start = 0.0
+
+    def kernel(self, job: Job, prefix: str) -> tuple[TrustedKernelManager, Path, Path]:
+        """The kernel for ``job``, its own folder and the folder where student kernels' folders
+        go (which it sees)."""
+        key = (job.isolated, job.notebook_timeout)
+        if self.km is not None and (
+            key != self.key
+            or self.uses >= self.MAX_USES
+            or _cpu_of(_kernel_pid(self.km)) > self.MAX_CPU
+            or not run_sync(self.km.is_alive)()
+        ):
+            self.retire()
+        if self.km is None:
+            base = Path(tempfile.mkdtemp(prefix=prefix + "trusted-", dir="/tmp"))
+            base.chmod(0o711)
+            trusted, students = base / "trusted", base / "students"
+            prepare_scratch(trusted, None)
+            students.mkdir()
+            students.chmod(0o711)
+            limits = Limits.for_notebook(job.notebook_timeout)
+            limits = Limits(cpu_seconds=limits.cpu_seconds + int(self.MAX_CPU))
+            km = TrustedKernelManager(
+                scratch=str(trusted),
+                uid=-1,
+                isolated=job.isolated,
+                limits=vars(limits),
+                shared=str(students),
+            )
+            run_sync(km.start_kernel)(extra_arguments=list(BoundedExecute().extra_arguments))
+            self.km, self.base, self.key, self.uses = km, base, key, 0
+        self.uses += 1
+        self.cpu_at_start = _cpu_of(_kernel_pid(self.km))
+        return self.km, self.base / "trusted", self.base / "students"
+
+    def retire(self) -> None:
+        km, base, self.km, self.base = self.km, self.base, None, None
+        if km is not None and km.has_kernel:
+            try:
+                run_sync(km.shutdown_kernel)(now=True)
+            except Exception:  # noqa: BLE001 -- a kernel already gone
+                pass
+        if base is not None:
+            shutil.rmtree(base, ignore_errors=True)
+
+
+#: This process's trusted kernel (one per grading worker).
+POOL = TrustedPool()
+
+
 def execute(
     nb: NotebookNode,
     *,
@@ -331,61 +408,86 @@ def execute(
     job: Job,
     names: list[str],
     package_copy: Path | None = None,
+    retried: bool = False,
 ) -> tuple[NotebookNode, dict[int, str], str, float]:
     """Run ``nb``: its test cells in the trusted kernel, everything else in the student's
     (both sandboxed); return it executed, the reply statuses, why the run stopped early ('' if
     it did not) and both kernels' CPU seconds up to the last cell."""
-    student_dir, trusted_dir = scratch / "student", scratch / "trusted"
+    original = deepcopy(nb)
+    km, trusted_dir, students = POOL.kernel(job, scratch_prefix(job.out))
+    student_dir = students / scratch.name
     prepare_scratch(student_dir, uid)
-    prepare_scratch(trusted_dir, None)
-    cells_file = trusted_dir / "cells.json"
-    connection = student_dir / "kernel.json"
+    cells_file = trusted_dir / f"{scratch.name}.json"
     trusted_nb, cells, originals = split(
         nb,
         names,
-        connection=connection,
+        connection=student_dir / "kernel.json",
         socket_path=student_dir / "evidence.sock",
         cells_file=cells_file,
     )
     cells_file.write_text(json.dumps({str(k): v for k, v in cells.items()}))
-    limits = vars(Limits.for_notebook(job.notebook_timeout))
     student_km = SandboxKernelManager(
         scratch=str(student_dir),
         uid=-1 if uid is None else uid,
         isolated=job.isolated,
-        limits=limits,
+        limits=vars(Limits.for_notebook(job.notebook_timeout)),
         package_copy=str(package_copy or ""),
     )
     config = Config()
     config.BoundedExecute.timeout = job.cell_timeout
     config.BoundedExecute.notebook_timeout = job.notebook_timeout
-    config.TrustedKernelManager.scratch = str(trusted_dir)
-    config.TrustedKernelManager.uid = -1
-    config.TrustedKernelManager.isolated = job.isolated
-    config.TrustedKernelManager.limits = limits
-    config.TrustedKernelManager.shared = str(student_dir)
-    executor = _Watched(config=config, kernel_manager_class=TrustedKernelManager)
+    executor = _Watched(config=config)
     executor.student_km = student_km
+    executor.cpu_at_start = POOL.cpu_at_start
     executor.allow_errors = True
     executor.interrupt_on_timeout = True
-    # Killing the sandbox ends its pid namespace and every process in it at once; a graceful
-    # shutdown only adds the kernel's exit handlers and jupyter_client's polling (~0.7 s).
-    executor.shutdown_kernel = "immediate"
     executor.log.setLevel("CRITICAL")
     resources = {"metadata": {"path": str(trusted_dir / "work")}, "nbgrader": {}}
     stopped = ""
     try:
-        trusted_nb, resources = executor.preprocess(trusted_nb, resources)
+        trusted_nb, resources = executor.preprocess(trusted_nb, resources, km=km)
     except Exception as err:  # a kernel that died, or one that stopped answering
         stopped = _stop_reason(err)
     finally:
         cpu = max(getattr(executor, "cpu", 0.0), 0.0)
+        if executor.kc is not None:
+            executor.kc.stop_channels()
         if student_km.has_kernel:
             run_sync(student_km.shutdown_kernel)(now=True)
+        shutil.rmtree(student_dir, ignore_errors=True)
+        cells_file.unlink(missing_ok=True)
     nb, reason = join(trusted_nb, originals)
+    reused = POOL.uses > 1
+    if stopped or reason or _cut_short(nb):
+        POOL.retire()  # a kernel interrupted mid-cell is not reused
+    if reason and reused and not retried:
+        # The grader's own first cell failed in a kernel an earlier notebook used: that is the
+        # grader's fault, not the student's; grade again with a fresh trusted kernel.
+        return execute(
+            original,
+            scratch=scratch,
+            uid=uid,
+            job=job,
+            names=names,
+            package_copy=package_copy,
+            retried=True,
+        )
     stopped = stopped or reason
     replies = {i - 1: v for i, v in getattr(executor, "replies", {}).items() if i > 0}
     return nb, replies, stopped, cpu
+
+
+def _cut_short(nb: NotebookNode) -> bool:
+    """Did a cell time out or get interrupted (so the kernel's state is uncertain)?"""
+    for cell in nb.cells:
+        for output in cell.get("outputs", []):
+            if output.get("output_type") == "error" and output.get("ename") in (
+                "KeyboardInterrupt",
+                "CellTimeoutError",
+                "TimeoutError",
+            ):
+                return True
+    return False
 
 
 def _stop_reason(err: BaseException) -> str:

@@ -47,8 +47,10 @@ from rlcourse.grading.wire import _LEN, Codec, EvidenceError, pack, unpack
 #: How long an interrupted call may take to stop before its kernel counts as hung (on the
 #: clock: generous, since a loaded machine delays every process).
 STOP_GRACE = 15.0
-#: How long the student's kernel may miss its heartbeat before it counts as dead.
-DEAD_AFTER = 5.0
+#: How long the student's kernel may miss its heartbeat before it counts as dead: long, since
+#: on a machine loaded several times over a heartbeat can go unanswered for seconds, and a
+#: live kernel taken for dead costs a student every later test (a dead one costs only time).
+DEAD_AFTER = 30.0
 KERNEL_DIED = "the notebook's kernel died (os._exit, a crash, or a resource limit)"
 DID_NOT_STOP = "the student's code did not stop when interrupted"
 #: Printed output of one call of student code kept for the feedback.
@@ -556,7 +558,8 @@ class StudentKernel:
         self.client = BlockingKernelClient()
         self.client.load_connection_file(connection_file)
         self.client.start_channels()
-        self.client.wait_for_ready(timeout=60)
+        self._ready()
+        self._monitor = self._watch_disconnect()
         self.endpoint: Endpoint | None = None
         self._serving: str | None = None
         self.gone = ""
@@ -567,6 +570,34 @@ class StudentKernel:
 
         # One codec for the whole notebook: a handle given out in one test cell stays valid.
         self.codec = _TrustedCodec("trusted", self.handles, proxy)
+
+    def _ready(self, timeout: float = 60.0) -> None:
+        """Wait until the kernel answers and its IOPub messages reach us: jupyter_client's
+        ``wait_for_ready`` ends by waiting 0.2 s for silence, per submission; this stops at
+        the ``idle`` that follows the kernel's reply (IOPub is ordered)."""
+        import time
+
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            request = self.client.kernel_info()
+            try:
+                reply = self.client.get_shell_msg(timeout=1)
+            except Exception:  # noqa: BLE001 -- queue.Empty: not up yet
+                continue
+            if reply.get("parent_header", {}).get("msg_id") != request:
+                continue
+            try:
+                while True:
+                    msg = self.client.get_iopub_msg(timeout=0.2)
+                    if (
+                        msg.get("parent_header", {}).get("msg_id") == request
+                        and msg["msg_type"] == "status"
+                        and msg["content"].get("execution_state") == "idle"
+                    ):
+                        return
+            except Exception:  # noqa: BLE001 -- IOPub not connected yet: ask again
+                continue
+        raise StudentKernelGone("the student's kernel did not start")
 
     # -- the student's cells -----------------------------------------------------------
     def run_cell(self, index: int, bind: list[str] = ()) -> None:
@@ -593,18 +624,43 @@ class StudentKernel:
             else:
                 ns[name] = found.get("value")
 
-    def _dead(self) -> bool:
-        """Has the student's kernel missed its heartbeat for :data:`DEAD_AFTER` seconds? (One
-        missed beat is only a loaded machine.)"""
+    def _watch_disconnect(self) -> Any:
+        """A ZeroMQ monitor of the shell socket: a kernel that exits closes its end, which the
+        monitor reports at once (a heartbeat would take seconds to miss)."""
+        try:
+            import zmq
+
+            return self.client.shell_channel.socket.get_monitor_socket(zmq.EVENT_DISCONNECTED)
+        except Exception:  # noqa: BLE001 -- no monitor: the heartbeat alone decides
+            return None
+
+    def _disconnected(self) -> bool:
+        if self._monitor is None:
+            return False
+        import zmq
+
+        try:
+            return bool(self._monitor.poll(0, zmq.POLLIN))
+        except zmq.ZMQError:
+            return False
+
+    def _dead(self) -> str:
+        """Why the student's kernel counts as dead ('' while it lives): it closed its
+        connection, or it missed its heartbeat for :data:`DEAD_AFTER` seconds (one missed
+        beat is only a loaded machine)."""
         import time
 
+        if self._disconnected():
+            return "its connection closed"
         if self.client.is_alive():
             self._silent_since = None
-            return False
+            return ""
         now = time.monotonic()
         if getattr(self, "_silent_since", None) is None:
             self._silent_since = now
-        return now - self._silent_since > DEAD_AFTER
+        if now - self._silent_since > DEAD_AFTER:
+            return f"no heartbeat for {DEAD_AFTER:.0f} s"
+        return ""
 
     def _interrupt(self) -> None:
         msg = self.client.session.msg("interrupt_request", {})
@@ -627,8 +683,9 @@ class StudentKernel:
                 self._interrupt()
                 continue
             except Exception:  # queue.Empty: is the kernel still there?
-                if interrupted or self._dead():
-                    self.gone = KERNEL_DIED if not interrupted else DID_NOT_STOP
+                dead = "" if interrupted else self._dead()
+                if interrupted or dead:
+                    self.gone = f"{KERNEL_DIED} ({dead})" if not interrupted else DID_NOT_STOP
                     lost = KeyboardInterrupt() if interrupted else StudentKernelGone(self.gone)
                     raise lost from None
                 continue
@@ -703,8 +760,9 @@ class StudentKernel:
             try:
                 msg = self.client.get_iopub_msg(timeout=0.01)
             except Exception:  # noqa: BLE001 -- queue.Empty: nothing yet
-                if self._dead():
-                    raise StudentKernelGone(KERNEL_DIED) from None
+                dead = self._dead()
+                if dead:
+                    raise StudentKernelGone(f"{KERNEL_DIED} ({dead})") from None
                 continue
             if (
                 msg.get("parent_header", {}).get("msg_id") == self._serving
@@ -760,6 +818,22 @@ class StudentKernel:
             self.gone = KERNEL_DIED
 
 
+_OPEN: list[StudentKernel] = []
+
+
 def connect(connection_file: str, socket_path: str, cells_file: str) -> StudentKernel:
     """The grader's first cell in the trusted kernel calls this."""
-    return StudentKernel(connection_file, socket_path, cells_file)
+    kernel = StudentKernel(connection_file, socket_path, cells_file)
+    _OPEN.append(kernel)
+    return kernel
+
+
+def close_all() -> None:
+    """Close the connections to earlier submissions' kernels (the trusted kernel serves one
+    submission after another)."""
+    while _OPEN:
+        kernel = _OPEN.pop()
+        if kernel.endpoint is not None:
+            kernel.endpoint.sock.close()
+            kernel.endpoint = None
+        kernel.client.stop_channels()

@@ -27,8 +27,10 @@ import csv
 import io
 import json
 import multiprocessing
+import multiprocessing.util
 import os
 import shutil
+import sys
 import tempfile
 import time
 import warnings
@@ -150,9 +152,19 @@ def _snapshot(root: Path, assignment: str, out: Path) -> None:
 _UID: int | None = None
 
 
+def _retire_trusted() -> None:
+    """Shut down this process's trusted kernel, if it started one
+    (:class:`rlcourse.grading.autograde.TrustedPool`)."""
+    autograde = sys.modules.get("rlcourse.grading.autograde")
+    if autograde is not None:
+        autograde.POOL.retire()
+
+
 def _init_worker() -> None:
     global _UID
     _UID = acquire_uid(fresh=True)
+    # The worker's trusted kernel ends with the worker (multiprocessing runs this at exit).
+    multiprocessing.util.Finalize(None, _retire_trusted, exitpriority=10)
     try:  # a worker ends with the grader, even when the grader is killed with -9
         import ctypes
         import signal
@@ -272,7 +284,10 @@ def _grading(
 
     if n_jobs <= 1 or total <= 1:
         uid = acquire_uid() if jobs and jobs[0].isolated else None
-        yield (report(i, _safe_run(job, uid, max_total)) for i, job in enumerate(jobs, 1))
+        try:
+            yield (report(i, _safe_run(job, uid, max_total)) for i, job in enumerate(jobs, 1))
+        finally:
+            _retire_trusted()
         return
     from rlcourse.grading.autograde import failed_result
 

@@ -1,7 +1,7 @@
 """What went wrong, by question: the failures of a class counted from its result files.
 
 A score says how many students lost a question's points; the messages say why. Each failed
-test cell's message (:attr:`~rlcourse.grading.results.CellResult.message`) falls under one
+test cell's message (``message`` (:class:`~rlcourse.grading.results.CellResult`)) falls under one
 cause:
 
 - a **named mistake**: the check recognised the value returned as the one a known mistake
@@ -137,7 +137,7 @@ def classify(message: str) -> Failure:
     Parameters
     ----------
     message : str
-        A failed cell's :attr:`~rlcourse.grading.results.CellResult.message`: its exception
+        A failed cell's ``message`` (:class:`~rlcourse.grading.results.CellResult`): its exception
         as ``Name: text`` or one of the grader's own sentences (a time limit, a stopped
         notebook).
 

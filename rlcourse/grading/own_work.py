@@ -3,17 +3,18 @@
 The package a student imports holds reference versions of most exercise functions
 (``rlcourse.advantages.gae``, ``rlcourse.dqn.double_dqn_targets``,
 ``rlcourse.planning.value_iteration``...). A notebook that calls them instead of writing them
-would pass every test. At grading, the student's kernel sees a copy of the package in which each library function named like one
-of the exercise's answer functions raises instead (:func:`redacted_package`); the copy is
-bound over the package in the student's sandbox, so the real source is not there to read.
-The trusted kernel keeps the real package. The error names what was called, so the feedback
-and the batch summary say why the test failed.
+would pass every test. At grading, the student's kernel sees a copy of the package in which
+each library function named like one of the exercise's answer functions raises instead
+(:func:`redacted_package`); the copy is bound over the package in the student's sandbox, so
+the real source is not there to read. The trusted kernel keeps the real package. The error
+names what was called, so the feedback and the batch summary say why the test failed.
 """
 
 from __future__ import annotations
 
 import ast
 import compileall
+import functools
 import hashlib
 import os
 import shutil
@@ -34,8 +35,10 @@ def _package() -> Path:
     return Path(rlcourse.__file__).resolve().parent
 
 
+@functools.cache
 def library_functions() -> dict[str, list[str]]:
-    """Top-level function name -> the package's modules (dotted) that define it."""
+    """Top-level function name -> the package's modules (dotted) that define it (read once
+    per process: parsing the package costs a few tenths of a second)."""
     found: dict[str, list[str]] = {}
     root = _package()
     for path in sorted(root.rglob("*.py")):
@@ -81,7 +84,19 @@ def _stub(module: str, name: str) -> str:
     )
 
 
+@functools.cache
+def _redacted(pairs: tuple[tuple[str, str], ...], cache: Path | None) -> Path | None:
+    return _make_redacted(list(pairs), cache)
+
+
 def redacted_package(pairs: list[tuple[str, str]], cache: Path | None = None) -> Path | None:
+    """A copy of the package with each of ``pairs`` replaced by a function that raises
+    (``None`` when there is nothing to hide); made once per process and list (see
+    ``_make_redacted``)."""
+    return _redacted(tuple(pairs), cache)
+
+
+def _make_redacted(pairs: list[tuple[str, str]], cache: Path | None = None) -> Path | None:
     """A copy of the package with each of ``pairs`` replaced by a function that raises
     (``None`` when there is nothing to hide). Made once per package version and list, and
     compiled, so a kernel's imports cost what they cost with the real package."""

@@ -29,6 +29,7 @@ import functools
 import importlib.util
 import os
 import shutil
+import signal
 import subprocess
 import sys
 import time
@@ -320,6 +321,38 @@ def _idle_after(msg: dict, request: str) -> bool:
     )
 
 
+def _prctl() -> Any:
+    try:
+        import ctypes
+
+        return ctypes.CDLL("libc.so.6", use_errno=True).prctl
+    except (OSError, AttributeError):
+        return None
+
+
+#: libc's prctl, found before any fork (the child of a fork may not load a library).
+_PRCTL = _prctl()
+PR_SET_PDEATHSIG = 1
+
+
+def _die_with(parent: int) -> Any:
+    """A ``preexec_fn``: the kernel's launcher is killed when the grader's process dies.
+
+    bubblewrap's ``--die-with-parent`` asks for the same, but only once bwrap runs: a grader
+    killed between the fork and that moment left the sandbox running for ever (seen when a
+    grading run was killed with ``kill -9`` on a loaded machine). Set before ``exec``, and
+    checked against the parent's pid, no such moment is left.
+    """
+
+    def hook() -> None:
+        if _PRCTL is not None:
+            _PRCTL(PR_SET_PDEATHSIG, signal.SIGKILL)
+        if os.getppid() != parent:
+            os._exit(1)
+
+    return hook
+
+
 class SandboxKernelManager(AsyncKernelManager):
     """An ipykernel started inside :func:`bwrap_command`, reached over unix sockets.
 
@@ -399,6 +432,7 @@ class SandboxKernelManager(AsyncKernelManager):
             os.chown(self.connection_file, self.uid, self.uid)
         kw["stdout"] = subprocess.DEVNULL
         kw["cwd"] = self.scratch
+        kw["preexec_fn"] = _die_with(os.getpid())
         with open(Path(self.scratch) / "kernel.log", "ab") as log:
             kw["stderr"] = log
             await super()._async_launch_kernel(kernel_cmd, **kw)
