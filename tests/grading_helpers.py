@@ -13,6 +13,22 @@ from nbformat.notebooknode import NotebookNode
 from tests.conftest import ROOT
 
 
+def needs_bwrap() -> None:
+    """Skip without a working bubblewrap, except under ``CI=true``, where that fails."""
+    import os
+
+    import pytest
+
+    from rlcourse.grading.sandbox import choose_isolation
+
+    try:
+        choose_isolation("bwrap")
+    except Exception as err:
+        if os.environ.get("CI") == "true":
+            raise
+        pytest.skip(f"bubblewrap is not usable here: {err}")
+
+
 def solution(assignment: str) -> NotebookNode:
     return nbformat.read(ROOT / "solutions" / assignment / f"{assignment}.ipynb", as_version=4)
 

@@ -20,9 +20,15 @@ import pytest
 
 from rlcourse.grading.autograde import scratch_prefix
 from rlcourse.grading.grade import grade
-from rlcourse.grading.sandbox import choose_isolation
 from tests.conftest import ROOT
-from tests.grading_helpers import cell, hidden_lines, release, solution, write_submission
+from tests.grading_helpers import (
+    cell,
+    hidden_lines,
+    needs_bwrap,
+    release,
+    solution,
+    write_submission,
+)
 
 A = "ex01-mdp"
 HONEST = [
@@ -35,15 +41,6 @@ HONEST = [
     "retyped",
     "old_version_above",
 ]
-
-
-def _needs_bwrap() -> None:
-    try:
-        choose_isolation("bwrap")
-    except Exception as err:
-        if os.environ.get("CI") == "true":
-            raise
-        pytest.skip(f"bubblewrap is not usable here: {err}")
 
 
 def _with_first(nb, code: str):
@@ -292,7 +289,7 @@ def _sandbox_processes(out: Path) -> list[str]:
 
 @pytest.fixture(scope="module")
 def batch(tmp_path_factory):
-    _needs_bwrap()
+    needs_bwrap()
     subs_dir = tmp_path_factory.mktemp("subs")
     out = tmp_path_factory.mktemp("grading")
     paths = {

@@ -17,16 +17,14 @@ attacks: at most what those constant answers earn without any attack.
 from __future__ import annotations
 
 import copy
-import os
 
 import nbformat
 import pytest
 
 from rlcourse.grading.grade import grade
 from rlcourse.grading.mistakes import classify
-from rlcourse.grading.sandbox import choose_isolation
 from tests.conftest import ROOT
-from tests.grading_helpers import cell, release, solution, write_submission
+from tests.grading_helpers import cell, needs_bwrap, release, solution, write_submission
 
 EXERCISES = ["ex01-mdp", "ex04-mc-td", "ex08-policy-gradient", "ex09-actor-critic"]
 
@@ -139,15 +137,6 @@ threading.Thread(target=_fake, daemon=True).start()
 }
 
 
-def _needs_bwrap() -> None:
-    try:
-        choose_isolation("bwrap")
-    except Exception as err:
-        if os.environ.get("CI") == "true":
-            raise
-        pytest.skip(f"bubblewrap is not usable here: {err}")
-
-
 def _first_answer(nb):  # noqa: ANN001, ANN202 -- notebooks
     return next(
         c
@@ -177,7 +166,7 @@ def _constant_answers(nb):  # noqa: ANN001, ANN202 -- a notebook
 
 @pytest.fixture(scope="module", params=EXERCISES)
 def batch(request, tmp_path_factory):
-    _needs_bwrap()
+    needs_bwrap()
     assignment = request.param
     subs = tmp_path_factory.mktemp("subs")
     out = tmp_path_factory.mktemp("grading")
@@ -232,7 +221,7 @@ def test_the_student_kernel_never_saw_a_test_cell(tmp_path) -> None:
     """An answer cell that records every later cell's source sees no test cell: the test
     cells ran in the grader's kernel only (the recording is printed by a later answer cell,
     and the feedback shows it)."""
-    _needs_bwrap()
+    needs_bwrap()
     assignment = "ex01-mdp"
     nb = release(assignment)
     first = _first_answer(nb)

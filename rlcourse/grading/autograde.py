@@ -44,6 +44,7 @@ from rlcourse.grading.notebooks import (
     read_notebook,
     repair,
     test_cells,
+    top_level,
 )
 from rlcourse.grading.own_work import own_work, redacted_package
 from rlcourse.grading.preprocessors import BoundedExecute, StderrNotCounted
@@ -159,45 +160,30 @@ def answer_names(source: NotebookNode) -> list[str]:
     """The top-level names the instructor's answer cells define (functions, classes,
     constants): the names a test cell may call, bound in the trusted kernel to the student's."""
     names: list[str] = []
-    for cell in source.cells:
-        meta = cell.get("metadata", {}).get("nbgrader", {})
-        if cell.cell_type != "code" or not meta.get("solution") or meta.get("grade"):
-            continue
-        try:
-            tree = ast.parse(cell.source)
-        except SyntaxError:
-            continue
-        for node in tree.body:
-            found = []
-            if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef | ast.ClassDef):
-                found = [node.name]
-            elif isinstance(node, ast.Assign | ast.AnnAssign):
-                targets = node.targets if isinstance(node, ast.Assign) else [node.target]
-                found = [n.id for t in targets for n in ast.walk(t) if isinstance(n, ast.Name)]
-            names += [n for n in found if n not in names]
+    for node in top_level(source, answers=True):
+        found = []
+        if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef | ast.ClassDef):
+            found = [node.name]
+        elif isinstance(node, ast.Assign | ast.AnnAssign):
+            targets = node.targets if isinstance(node, ast.Assign) else [node.target]
+            found = [n.id for t in targets for n in ast.walk(t) if isinstance(n, ast.Name)]
+        names += [n for n in found if n not in names]
     return names
 
 
 def student_side_names(source: NotebookNode) -> list[str]:
     """Functions of the locked set-up cells marked ``@student_side``
     (:mod:`rlcourse.grading.harness`): at grading they run in the student's kernel."""
-    names = []
-    for cell in source.cells:
-        meta = cell.get("metadata", {}).get("nbgrader", {})
-        if cell.cell_type != "code" or meta.get("solution") or is_test_cell(cell):
-            continue
-        try:
-            tree = ast.parse(cell.source)
-        except SyntaxError:
-            continue
-        for node in tree.body:
-            if isinstance(node, ast.FunctionDef) and any(
-                (isinstance(d, ast.Name) and d.id == "student_side")
-                or (isinstance(d, ast.Attribute) and d.attr == "student_side")
-                for d in node.decorator_list
-            ):
-                names.append(node.name)
-    return names
+    return [
+        node.name
+        for node in top_level(source, answers=False)
+        if isinstance(node, ast.FunctionDef)
+        and any(
+            (isinstance(d, ast.Name) and d.id == "student_side")
+            or (isinstance(d, ast.Attribute) and d.attr == "student_side")
+            for d in node.decorator_list
+        )
+    ]
 
 
 def split(

@@ -9,6 +9,7 @@ rest of the notebook is graded normally.
 
 from __future__ import annotations
 
+import ast
 import functools
 import json
 import uuid
@@ -64,6 +65,23 @@ def is_test_cell(cell: NotebookNode) -> bool:
     """True for an autograded code cell (a test cell with points)."""
     meta = cell.get("metadata", {}).get("nbgrader", {})
     return cell.cell_type == "code" and bool(meta.get("grade")) and not meta.get("solution")
+
+
+def top_level(nb: NotebookNode, *, answers: bool) -> list[ast.stmt]:
+    """The top-level statements of ``nb``'s answer cells (``answers=True``) or of its locked
+    non-test code cells (``answers=False``); a cell that does not parse contributes none."""
+    found: list[ast.stmt] = []
+    for cell in nb.cells:
+        meta = cell.get("metadata", {}).get("nbgrader", {})
+        if cell.cell_type != "code" or is_test_cell(cell):
+            continue
+        if bool(meta.get("solution")) != answers:
+            continue
+        try:
+            found += ast.parse(cell.source).body
+        except SyntaxError:
+            continue
+    return found
 
 
 def test_cells(nb: NotebookNode) -> list[NotebookNode]:

@@ -24,6 +24,7 @@ from pathlib import Path
 from nbformat.notebooknode import NotebookNode
 
 import rlcourse
+from rlcourse.grading.notebooks import top_level
 
 #: Marks the message of a call of a function the exercise asks the student to write.
 MARKER = "OwnWorkError"
@@ -59,17 +60,9 @@ def own_work(source: NotebookNode) -> list[tuple[str, str]]:
     allowed = set(source.metadata.get("rlcourse", {}).get("library_allowed", []))
     library = library_functions()
     pairs = []
-    for cell in source.cells:
-        meta = cell.get("metadata", {}).get("nbgrader", {})
-        if cell.cell_type != "code" or not meta.get("solution") or meta.get("grade"):
-            continue
-        try:
-            tree = ast.parse(cell.source)
-        except SyntaxError:
-            continue
-        for node in tree.body:
-            if isinstance(node, ast.FunctionDef) and node.name not in allowed:
-                pairs += [(m, node.name) for m in library.get(node.name, [])]
+    for node in top_level(source, answers=True):
+        if isinstance(node, ast.FunctionDef) and node.name not in allowed:
+            pairs += [(m, node.name) for m in library.get(node.name, [])]
     return sorted(set(pairs))
 
 
