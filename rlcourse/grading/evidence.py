@@ -22,7 +22,10 @@ grader holds a handle to it; an object of the grader's (a network, an optimiser,
 function) stays in the trusted kernel and the student's code calls it through a handle, which
 reaches only public attributes and never a module, a class or a builtin. An object of a course
 class the student's code made (a trained agent) comes back as its attributes and is rebuilt by
-the grader's own code; any function of the student's inside it is withheld.
+the grader's own code; any function of the student's inside it is withheld. An array that a
+method of the grader's object returns (``net.parameters()``) is a copy in the student's kernel:
+changing it in place there changes nothing here, so exercises change the grader's objects only
+through their own methods (``optimiser.step(grads)``).
 """
 
 from __future__ import annotations
