@@ -47,7 +47,12 @@ from rlcourse.grading.notebooks import (
     top_level,
 )
 from rlcourse.grading.own_work import own_work, redacted_package
-from rlcourse.grading.preprocessors import BoundedExecute, StderrNotCounted
+from rlcourse.grading.preprocessors import (
+    BoundedExecute,
+    StderrNotCounted,
+    cpu_of,
+    queue_wait_of,
+)
 from rlcourse.grading.results import (
     CellResult,
     StudentResult,
@@ -283,38 +288,19 @@ class _Watched(BoundedExecute):
         return self._student_pid
 
     def _queue_wait(self) -> float:
-        return super()._queue_wait() + _queue_wait_of(self._student())
+        return super()._queue_wait() + queue_wait_of(self._student())
 
     cpu_at_start = 0.0
 
     def kernel_cpu(self) -> float:
         """CPU seconds of this notebook in both kernels (the trusted one serves many)."""
-        return super().kernel_cpu() - self.cpu_at_start + _cpu_of(self._student())
+        return super().kernel_cpu() - self.cpu_at_start + cpu_of(self._student())
 
 
 def _kernel_pid(km: SandboxKernelManager) -> int | None:
     finder = BoundedExecute()
     finder.km = km
     return finder._find_kernel()
-
-
-def _queue_wait_of(pid: int | None) -> float:
-    if pid is None:
-        return 0.0
-    try:
-        return int(Path(f"/proc/{pid}/schedstat").read_text().split()[1]) / 1e9
-    except (OSError, ValueError, IndexError):
-        return 0.0
-
-
-def _cpu_of(pid: int | None) -> float:
-    if pid is None:
-        return 0.0
-    try:
-        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-        return sum(int(f) for f in fields[11:15]) / os.sysconf("SC_CLK_TCK")
-    except (OSError, ValueError, IndexError):
-        return 0.0
 
 
 class TrustedPool:
@@ -345,7 +331,7 @@ class TrustedPool:
         if self.km is not None and (
             key != self.key
             or self.uses >= self.MAX_USES
-            or _cpu_of(_kernel_pid(self.km)) > self.MAX_CPU
+            or cpu_of(_kernel_pid(self.km)) > self.MAX_CPU
             or not run_sync(self.km.is_alive)()
         ):
             self.retire()
@@ -368,7 +354,7 @@ class TrustedPool:
             run_sync(km.start_kernel)(extra_arguments=list(BoundedExecute().extra_arguments))
             self.km, self.base, self.key, self.uses = km, base, key, 0
         self.uses += 1
-        self.cpu_at_start = _cpu_of(_kernel_pid(self.km))
+        self.cpu_at_start = cpu_of(_kernel_pid(self.km))
         return self.km, self.base / "trusted", self.base / "students"
 
     def retire(self) -> None:

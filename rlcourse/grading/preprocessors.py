@@ -118,22 +118,13 @@ class BoundedExecute(Execute):
 
     def _queue_wait(self) -> float:
         """Seconds the kernel's main thread has waited for a CPU (0.0 where unknown)."""
-        pid = self._kernel_pid or self._find_kernel()
-        try:
-            return int(Path(f"/proc/{pid}/schedstat").read_text().split()[1]) / 1e9
-        except (OSError, ValueError, IndexError):
-            return 0.0
+        return queue_wait_of(self._kernel_pid or self._find_kernel())
 
     def kernel_cpu(self) -> float:
         """CPU seconds the kernel has used so far, with the processes it started and waited
         for (0.0 where unknown). A sandboxed kernel is killed with its pid namespace and
         never reaped into anyone's resource usage, so this is the only record of it."""
-        pid = self._kernel_pid or self._find_kernel()
-        try:
-            fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-            return sum(int(f) for f in fields[11:15]) / os.sysconf("SC_CLK_TCK")
-        except (OSError, ValueError, IndexError):
-            return 0.0
+        return cpu_of(self._kernel_pid or self._find_kernel())
 
     def _find_kernel(self) -> int | None:
         """The kernel's pid: the launched process or, behind a sandbox's launchers, the
@@ -166,6 +157,27 @@ class BoundedExecute(Execute):
             return None
         self._output_bytes += size
         return super().output(outs, msg, display_id, cell_index)
+
+
+def queue_wait_of(pid: int | None) -> float:
+    """Seconds process ``pid``'s main thread has waited for a CPU (0.0 where unknown)."""
+    if pid is None:
+        return 0.0
+    try:
+        return int(Path(f"/proc/{pid}/schedstat").read_text().split()[1]) / 1e9
+    except (OSError, ValueError, IndexError):
+        return 0.0
+
+
+def cpu_of(pid: int | None) -> float:
+    """CPU seconds of process ``pid`` with the children it waited for (0.0 where unknown)."""
+    if pid is None:
+        return 0.0
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+        return sum(int(f) for f in fields[11:15]) / os.sysconf("SC_CLK_TCK")
+    except (OSError, ValueError, IndexError):
+        return 0.0
 
 
 def _children(pid: int) -> list[str]:
