@@ -241,3 +241,57 @@ def test_frames_are_bounded_and_checked() -> None:
         unpack(pack({"x": 1}, [b"abc"])[:-1])
     with pytest.raises(EvidenceError):
         unpack(b"\x01" * 7)
+
+
+class _SlowFirstReplyKernel:
+    """A kernel client whose kernel answers requests in order, the first only after
+    ``delay`` seconds (a kernel still starting on a loaded machine): each reply, once read,
+    is followed on IOPub by the ``idle`` of its request."""
+
+    def __init__(self, delay: float) -> None:
+        import time
+
+        self.clock, self.start, self.delay = time.monotonic, time.monotonic(), delay
+        self.requests: list[str] = []
+        self.read = 0
+        self.iopub: list[dict] = []
+
+    def kernel_info(self) -> str:
+        self.requests.append(f"r{len(self.requests)}")
+        return self.requests[-1]
+
+    def get_shell_msg(self, timeout: float) -> dict:
+        import queue
+        import time
+
+        ready_at = self.start + self.delay
+        if self.read >= len(self.requests) or self.clock() + timeout < ready_at:
+            time.sleep(timeout)
+            raise queue.Empty
+        time.sleep(max(0.0, ready_at - self.clock()))
+        rid = self.requests[self.read]
+        self.read += 1
+        self.iopub.append(
+            {
+                "parent_header": {"msg_id": rid},
+                "msg_type": "status",
+                "content": {"execution_state": "idle"},
+            }
+        )
+        return {"parent_header": {"msg_id": rid}}
+
+    def get_iopub_msg(self, timeout: float) -> dict:
+        import queue
+
+        if not self.iopub:
+            raise queue.Empty
+        return self.iopub.pop(0)
+
+
+def test_a_kernel_slow_to_give_its_first_reply_is_still_reached() -> None:
+    # A first reply later than the 1 s a request waits once kept every later reply one request
+    # behind: the first submission of a batch on a loaded machine waited out the cell's limit.
+    kernel = ev.StudentKernel.__new__(ev.StudentKernel)
+    kernel.client = _SlowFirstReplyKernel(delay=1.5)
+    kernel._ready(timeout=6.0)
+    assert len(kernel.client.requests) <= 3

@@ -575,32 +575,12 @@ class StudentKernel:
         self.codec = _TrustedCodec("trusted", self.handles, proxy)
 
     def _ready(self, timeout: float = 60.0) -> None:
-        """Wait until the kernel answers and its IOPub messages reach us: jupyter_client's
-        ``wait_for_ready`` ends by waiting 0.2 s for silence, per submission; this stops at
-        the ``idle`` that follows the kernel's reply (IOPub is ordered)."""
-        import time
+        from rlcourse.grading.sandbox import run_now, wait_ready
 
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            request = self.client.kernel_info()
-            try:
-                reply = self.client.get_shell_msg(timeout=1)
-            except Exception:  # noqa: BLE001 -- queue.Empty: not up yet
-                continue
-            if reply.get("parent_header", {}).get("msg_id") != request:
-                continue
-            try:
-                while True:
-                    msg = self.client.get_iopub_msg(timeout=0.2)
-                    if (
-                        msg.get("parent_header", {}).get("msg_id") == request
-                        and msg["msg_type"] == "status"
-                        and msg["content"].get("execution_state") == "idle"
-                    ):
-                        return
-            except Exception:  # noqa: BLE001 -- IOPub not connected yet: ask again
-                continue
-        raise StudentKernelGone("the student's kernel did not start")
+        try:
+            run_now(wait_ready(self.client, timeout))
+        except RuntimeError as err:
+            raise StudentKernelGone(f"the student's kernel did not start ({err})") from None
 
     # -- the student's cells -----------------------------------------------------------
     def run_cell(self, index: int, bind: list[str] = ()) -> None:

@@ -273,51 +273,70 @@ def acquire_uid(*, fresh: bool = False) -> int | None:
     raise UserError("no free sandbox uid (1000 grading kernels at once?)")
 
 
-class SandboxKernelClient(AsyncKernelClient):
-    """jupyter_client's async client, ready without an idle wait.
+async def wait_ready(client: Any, timeout: float | None = 60.0, alive: Any = None) -> dict:
+    """Wait until the kernel of ``client`` answers and its IOPub messages reach ``client``;
+    return its ``kernel_info`` reply.
 
-    Upstream ``wait_for_ready`` ends by reading IOPub until nothing has come for 0.2 s:
-    a fifth of a second of sleep per kernel, in which a grading core stands idle (some
-    12 s of a 100-submission batch on two cores). The messages it drains are the status
-    messages of its own ``kernel_info`` requests; here they are read until the kernel's
-    ``idle`` for the last request, which is the last of them (IOPub is ordered), with the
-    same 0.2 s per message as the fallback. nbclient ignores IOPub messages of other
-    requests in any case, so what a cell records is unchanged.
+    jupyter_client's own ``wait_for_ready`` ends by reading IOPub until nothing has come for
+    0.2 s: a fifth of a second per kernel in which a grading core stands idle. This stops at
+    the ``idle`` that follows the kernel's reply (IOPub is ordered, so that ``idle`` also
+    proves the subscription is live). A reply to any request sent so far counts: a kernel slow
+    to give its first reply would otherwise keep every later reply one request behind, and
+    the wait would never end (a loaded machine did that to the first submission of a batch).
+
+    ``client`` may be asynchronous or blocking (then nothing here suspends; see
+    :func:`run_now`). ``alive``, when given, is asked after each unanswered request, so a
+    kernel that exits while it starts is reported at once rather than after ``timeout``.
     """
+    from jupyter_core.utils import ensure_async
+
+    deadline = time.monotonic() + (float("inf") if timeout is None else timeout)
+    sent: set[str] = set()
+    while time.monotonic() < deadline:
+        sent.add(client.kernel_info())
+        try:
+            reply = await ensure_async(client.get_shell_msg(timeout=1))
+        except Empty:
+            if alive is not None and not await ensure_async(alive()):
+                raise RuntimeError("the kernel exited before it answered") from None
+            continue
+        if reply.get("parent_header", {}).get("msg_id") not in sent:
+            continue
+        try:
+            while not _idle_after(await ensure_async(client.get_iopub_msg(timeout=0.2)), sent):
+                pass
+        except Empty:  # IOPub not connected yet: ask again
+            continue
+        return reply
+    raise RuntimeError(f"the kernel did not answer in {timeout:.0f} s")
+
+
+def run_now(coro: Any) -> Any:
+    """The result of a coroutine that never suspends (each ``await`` in it is on a blocking
+    client's plain result), without an event loop: a cell of the trusted kernel already runs
+    inside one."""
+    try:
+        coro.send(None)
+    except StopIteration as done:
+        return done.value
+    coro.close()
+    raise RuntimeError("a wait on a blocking client suspended")
+
+
+class SandboxKernelClient(AsyncKernelClient):
+    """jupyter_client's async client, ready without an idle wait (see :func:`wait_ready`).
+    nbclient ignores IOPub messages of other requests, so what a cell records is unchanged."""
 
     async def wait_for_ready(self, timeout: float | None = None) -> None:  # type: ignore[override]
-        deadline = time.monotonic() + (float("inf") if timeout is None else timeout)
-        while True:
-            request = self.kernel_info()
-            try:
-                msg = await self.shell_channel.get_msg(timeout=1)
-            except Empty:
-                msg = None
-            if msg is not None and msg["msg_type"] == "kernel_info_reply":
-                try:  # IOPub is connected once a message of ours arrives on it
-                    first = await self.iopub_channel.get_msg(timeout=0.2)
-                except Empty:
-                    pass
-                else:
-                    self._handle_kernel_info_reply(msg)
-                    break
-            if not await self._async_is_alive():
-                raise RuntimeError("Kernel died before replying to kernel_info")
-            if time.monotonic() > deadline:
-                raise RuntimeError(f"Kernel didn't respond in {timeout:.0f} seconds")
-        while not _idle_after(first, request):
-            try:
-                first = await self.iopub_channel.get_msg(timeout=0.2)
-            except Empty:
-                break
+        self._handle_kernel_info_reply(await wait_ready(self, timeout, self._async_is_alive))
 
 
-def _idle_after(msg: dict, request: str) -> bool:
-    """Is ``msg`` the kernel's status ``idle`` after the request ``request``?"""
+def _idle_after(msg: dict, requests: set[str]) -> bool:
+    """Is ``msg`` the kernel's status ``idle`` after one of ``requests``?"""
     return (
         msg.get("msg_type") == "status"
         and msg.get("content", {}).get("execution_state") == "idle"
-        and msg.get("parent_header", {}).get("msg_id") == request
+        and msg.get("parent_header", {}).get("msg_id") in requests
     )
 
 
