@@ -7,6 +7,8 @@ both build their configuration with :func:`nbgrader_config`.
 
 from __future__ import annotations
 
+import hashlib
+import json
 import os
 import sys
 from pathlib import Path
@@ -112,3 +114,33 @@ def source_notebook_path(root: Path, assignment: str) -> Path:
 def release_notebook_path(root: Path, assignment: str) -> Path:
     """The released (student) notebook of ``assignment``."""
     return root / RELEASE_DIR / assignment / f"{assignment}.ipynb"
+
+
+#: The key, in a released notebook's ``rlcourse`` metadata, of the digest of the source it was
+#: made from (written by :func:`rlcourse.grading.release.generate`).
+SOURCE_DIGEST_KEY = "source_digest"
+
+
+def source_digest(root: Path, assignment: str) -> str:
+    """A digest of the instructor's notebook of ``assignment`` as JSON (its layout on disk
+    does not count): any change of a test, its points, a hidden test or the text changes it."""
+    data = json.loads(source_notebook_path(root, assignment).read_text(encoding="utf-8"))
+    canonical = json.dumps(data, sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(canonical.encode()).hexdigest()[:20]
+
+
+def release_problem(root: Path, assignment: str) -> str:
+    """Why ``exercises/<assignment>`` is not what ``solutions/<assignment>`` makes now, with the
+    command that fixes it ('' when it is current)."""
+    path = release_notebook_path(root, assignment)
+    fix = f"run `rlcourse release {assignment}` in {root}"
+    try:
+        meta = json.loads(path.read_text(encoding="utf-8"))["metadata"].get("rlcourse", {})
+    except (OSError, ValueError, KeyError):
+        return f"{path} is missing or unreadable: {fix}"
+    if meta.get(SOURCE_DIGEST_KEY) != source_digest(root, assignment):
+        return (
+            f"{RELEASE_DIR}/{assignment} was not made from the current {SOURCE_DIR}/{assignment} "
+            f"(a test, its points or the text changed since it was released): {fix}"
+        )
+    return ""

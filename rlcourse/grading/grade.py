@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 import multiprocessing
 import multiprocessing.util
 import os
@@ -34,19 +33,20 @@ import sys
 import tempfile
 import time
 import warnings
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from contextlib import contextmanager
 from datetime import datetime
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from rlcourse.grading.collect import Submission, choose, parse_utc
+from rlcourse.grading.collect import Submission, choose, identify, parse_utc
 from rlcourse.grading.course import (
     CELL_TIMEOUT,
     NOTEBOOK_TIMEOUT,
     ensure_tools_on_path,
     release_notebook_path,
+    release_problem,
     require_assignment,
     source_notebook_path,
 )
@@ -58,6 +58,7 @@ from rlcourse.grading.results import (
     digest,
     load_result,
     result_path,
+    save_result,
     snapshot_path,
     write_atomic,
 )
@@ -94,41 +95,165 @@ def _quiet():  # noqa: ANN202 -- a context manager
     return ctx
 
 
-def _ensure_gradebook(root: Path, assignment: str, out: Path) -> str:
-    """The gradebook URL, with ``assignment`` in it; a new gradebook appears whole or not
-    at all."""
+def _ensure_gradebook(
+    root: Path, assignment: str, out: Path, points: dict[str, float], say: Progress
+) -> tuple[str, dict]:
+    """The gradebook URL, with ``assignment`` in it as the exercise now is (``points``: each
+    test cell's points), and the manual scores and comments to put back once the results are
+    recorded; a new gradebook appears whole or not at all.
+
+    A gradebook made before a test was added, removed or given other points keeps the old
+    cells, and with them wrong maxima (a score above the maximum): then this assignment
+    alone is made again in it, its due date, manual scores and comments kept.
+    """
     from nbgrader.api import Gradebook, MissingEntry
 
     from rlcourse.grading.release import generate
 
     db = out / "gradebook.db"
     url = f"sqlite:///{db}"
+    kept: dict = {}
     if db.is_file():
         with Gradebook(url) as gb:
             try:
-                gb.find_assignment(assignment)
-                return url
+                found = gb.find_assignment(assignment)
             except MissingEntry:
-                pass
+                found = None
+            if found is not None:
+                have = {
+                    c.name: float(c.max_score) for nb in found.notebooks for c in nb.grade_cells
+                }
+                if have == points:
+                    return url, kept
+                kept = _manual_entries(found)
+                say(
+                    f"{assignment}: the gradebook holds the exercise's old tests or points; "
+                    "making this assignment again in it (manual scores and comments kept; "
+                    "other assignments untouched)"
+                )
+                gb.remove_assignment(assignment)
         generate(root, [assignment], release=out / "release", state=out)
-        return url
+        if kept.get("duedate") is not None:
+            with Gradebook(url) as gb:
+                gb.update_or_create_assignment(assignment, duedate=kept["duedate"])
+        return url, kept
     tmp = Path(tempfile.mkdtemp(prefix=".gradebook-", dir=out))
     try:
         generate(root, [assignment], release=out / "release", state=tmp)
         (tmp / "gradebook.db").replace(db)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
-    return url
+    return url, kept
 
 
-def _snapshot(root: Path, assignment: str, out: Path) -> None:
-    """Copy the exercise's source and release notebooks for this run (see snapshot_path).
+def _manual_entries(assignment) -> dict:  # noqa: ANN001 -- nbgrader's Assignment
+    """What an instructor entered by hand for ``assignment`` (nbgrader's formgrader or its
+    API): manual scores and extra credit by (student, cell), comments by (student, cell),
+    and the due date."""
+    grades, comments = {}, {}
+    for sub in assignment.submissions:
+        for nb in sub.notebooks:
+            for g in nb.grades:
+                if g.manual_score is not None or g.extra_credit:
+                    grades[(sub.student.id, g.name)] = (g.manual_score, g.extra_credit)
+            for c in nb.comments:
+                if c.manual_comment:
+                    comments[(sub.student.id, c.name)] = c.manual_comment
+    return {"grades": grades, "comments": comments, "duedate": assignment.duedate}
+
+
+def _restore_manual(gb: Gradebook, assignment: str, kept: dict, say: Progress) -> None:
+    """Put back what :func:`_manual_entries` kept; name what no longer has a cell."""
+    lost = []
+    for (student, cell), (score, extra) in kept.get("grades", {}).items():
+        try:
+            g = gb.find_grade(cell, assignment, assignment, student)
+        except Exception:  # noqa: BLE001 -- the cell or the submission is gone
+            lost.append(f"{student}/{cell}")
+            continue
+        g.manual_score, g.extra_credit = score, extra
+    for (student, cell), text in kept.get("comments", {}).items():
+        try:
+            gb.find_comment(cell, assignment, assignment, student).manual_comment = text
+        except Exception:  # noqa: BLE001 -- the cell or the submission is gone
+            lost.append(f"{student}/{cell} (comment)")
+    gb.db.commit()
+    if lost:
+        say(f"{assignment}: manual entries whose cell is gone, not kept: {', '.join(lost)}")
+
+
+def _exercise_key(out: Path, assignment: str, settings: tuple[int, int, Isolation]) -> str:
+    """The version of the exercise and the grader a result is made with: the grader, the
+    exercise's source and release as this run took them, the limits and the isolation."""
+    cell_timeout, notebook_timeout, isolation = settings
+    return digest(
+        GRADER_VERSION,
+        snapshot_path(out, assignment, "source").read_bytes(),
+        snapshot_path(out, assignment, "release").read_bytes(),
+        str(cell_timeout),
+        str(notebook_timeout),
+        isolation.mode,
+    )
+
+
+def _changes(old: Path, new: Path) -> list[str]:
+    """How the test cells of source notebook ``new`` differ from those of ``old``."""
+    if not old.is_file():
+        return []
+
+    def cells(path: Path) -> dict[str, tuple[float, str]]:
+        return {
+            c.metadata.nbgrader["grade_id"]: (
+                float(c.metadata.nbgrader.get("points", 0)),
+                c.source,
+            )
+            for c in test_cells(read_notebook(path))
+        }
+
+    before, after = cells(old), cells(new)
+    lines = [f"new test {g} ({after[g][0]:g} points)" for g in after if g not in before]
+    lines += [f"test {g} removed" for g in before if g not in after]
+    for g in after.keys() & before.keys():
+        if after[g][0] != before[g][0]:
+            lines.append(f"{g}: {before[g][0]:g} -> {after[g][0]:g} points")
+        elif after[g][1] != before[g][1]:
+            lines.append(f"{g}: its code changed (hidden tests included)")
+    return sorted(lines)
+
+
+def _stale_elsewhere(
+    out: Path, assignment: str, exercise: str, given: set[str]
+) -> tuple[list[Submission], list[str]]:
+    """Students not among ``given`` whose result was made with another version of the exercise
+    or the grader: their kept files (``submitted/``) to grade again, and those with none."""
+    again, lost = [], []
+    for path in _result_files(out, assignment):
+        result = load_result(path)
+        if result is None or result.student in given or result.exercise == exercise:
+            continue
+        kept = out / "submitted" / result.student / assignment / f"{assignment}.ipynb"
+        sub = identify(kept, assignment)[0] if kept.is_file() else None
+        if sub is None or sub.student != result.student:
+            lost.append(result.student)
+            continue
+        sub.submitted_at = result.submitted_at or sub.submitted_at
+        again.append(sub)
+    return again, lost
+
+
+def _snapshot(root: Path, assignment: str, out: Path) -> list[str]:
+    """Copy the exercise's source and release notebooks for this run (see snapshot_path);
+    return how its tests changed since the last run's copy.
 
     The release is the committed ``exercises/`` copy; while ``rlcourse release`` is
     rewriting it, the copy nbgrader generated into ``out/release`` for the gradebook is used
     (made again if need be): both come from the same source.
     """
     ours = out / "release" / assignment / f"{assignment}.ipynb"
+    previous = snapshot_path(out, assignment, "source")
+    old = previous.with_name(".previous-source.ipynb")
+    if previous.is_file():
+        shutil.copyfile(previous, old)
     for kind, path in (
         ("source", source_notebook_path(root, assignment)),
         ("release", release_notebook_path(root, assignment)),
@@ -147,6 +272,9 @@ def _snapshot(root: Path, assignment: str, out: Path) -> None:
         tmp = dest.with_name(f".{dest.name}.tmp")
         shutil.copyfile(path, tmp)
         tmp.replace(dest)
+    changes = _changes(old, previous)
+    old.unlink(missing_ok=True)
+    return changes
 
 
 _UID: int | None = None
@@ -202,19 +330,12 @@ def _prepare_jobs(
     progress: Progress,
 ) -> tuple[dict[str, StudentResult], list[Job]]:
     cell_timeout, notebook_timeout, isolation = settings
-    inputs = [
-        GRADER_VERSION,
-        snapshot_path(out, assignment, "source").read_bytes(),
-        snapshot_path(out, assignment, "release").read_bytes(),
-        str(cell_timeout),
-        str(notebook_timeout),
-        isolation.mode,
-    ]
+    exercise = _exercise_key(out, assignment, settings)
     done: dict[str, StudentResult] = {}
     jobs: list[Job] = []
     for sub in subs:
         raw = sub.path.read_bytes()
-        key = digest(*inputs, raw, sub.submitted_at, "\n".join(sub.notes))
+        key = digest(exercise, raw, sub.submitted_at, "\n".join(sub.notes))
         prior = load_result(result_path(out, assignment, sub.student))
         if prior is not None and prior.digest == key and not force:
             done[sub.student] = prior
@@ -355,14 +476,11 @@ def _write_csv(path: Path, assignment: str, rows: dict[str, tuple[float, float]]
     write_atomic(path, buffer.getvalue())
 
 
-def _record_key(
-    out: Path, assignment: str, results: Iterable[StudentResult], state: list[str]
-) -> str:
-    """What the recorded outputs were made from: every result, the run's due date, decisions
+def _record_key(out: Path, assignment: str, state: list[str]) -> str:
+    """What the recorded outputs were made from: every result of the assignment on disk (not
+    only this run's students: a run may grade others again), the run's due date, decisions
     and problems, and the size and time of every output file as it was left."""
-    parts = [
-        json.dumps(r.to_json(), sort_keys=True) for r in sorted(results, key=lambda r: r.student)
-    ]
+    parts = sorted(p.read_text(encoding="utf-8") for p in _result_files(out, assignment))
     for name in (
         "gradebook.db",
         "grades.csv",
@@ -377,26 +495,26 @@ def _record_key(
     return digest(*parts, "", *state)
 
 
+def _result_files(out: Path, assignment: str) -> list[Path]:
+    return sorted((out / "results" / assignment).glob("*.json"))
+
+
 def _marker(out: Path, assignment: str) -> Path:
     return out / "results" / assignment / ".recorded"
 
 
-def _recorded(
-    out: Path, assignment: str, results: Iterable[StudentResult], state: list[str]
-) -> bool:
-    """True when the gradebook, ``grades.csv`` and the reports already hold exactly
-    ``results`` (a re-run with nothing new to grade then has nothing to write either)."""
-    key = _record_key(out, assignment, results, state)
+def _recorded(out: Path, assignment: str, state: list[str]) -> bool:
+    """True when the gradebook, ``grades.csv`` and the reports already hold exactly the
+    results on disk (a re-run with nothing new to grade then has nothing to write either)."""
+    key = _record_key(out, assignment, state)
     try:
         return bool(key) and _marker(out, assignment).read_text(encoding="utf-8") == key
     except OSError:
         return False
 
 
-def _mark_recorded(
-    out: Path, assignment: str, results: Iterable[StudentResult], state: list[str]
-) -> None:
-    write_atomic(_marker(out, assignment), _record_key(out, assignment, results, state))
+def _mark_recorded(out: Path, assignment: str, state: list[str]) -> None:
+    write_atomic(_marker(out, assignment), _record_key(out, assignment, state))
 
 
 def grade(
@@ -424,6 +542,9 @@ def grade(
     require_assignment(root, assignment)
     if not files:
         raise UserError("no submissions given")
+    stale_release = release_problem(root, assignment)
+    if stale_release:
+        raise UserError(stale_release)
     say = progress or (lambda _line: None)
     chosen = choose_isolation(isolation)
     say(chosen.describe())
@@ -431,24 +552,49 @@ def grade(
     out.mkdir(parents=True, exist_ok=True)
     quiet = _quiet()
     try:
-        _snapshot(root, assignment, out)
+        changes = _snapshot(root, assignment, out)
+        if changes:
+            say(f"{assignment} changed since the last run: {'; '.join(changes)}")
         source = read_notebook(snapshot_path(out, assignment, "source"))
-        max_total = sum(float(c.metadata.nbgrader.get("points", 0)) for c in test_cells(source))
+        points = {
+            c.metadata.nbgrader["grade_id"]: float(c.metadata.nbgrader.get("points", 0))
+            for c in test_cells(source)
+        }
+        max_total = sum(points.values())
+        settings = (cell_timeout, notebook_timeout, chosen)
+        exercise = _exercise_key(out, assignment, settings)
         subs, problems, decisions = choose(files, assignment)
         for line in decisions:
             say(line)
+        again, lost = _stale_elsewhere(out, assignment, exercise, {s.student for s in subs})
+        if again:
+            say(
+                f"{len(again)} other student(s) were graded with another version of {assignment} "
+                "or of the grader; grading them again too, from their files kept in "
+                f"submitted/: {', '.join(s.student for s in again)}"
+            )
+        if lost:
+            problems = [
+                *problems,
+                *(
+                    f"{student}: graded with another version of {assignment} and no file kept "
+                    f"in submitted/; hand their file to `rlcourse grade` again"
+                    for student in lost
+                ),
+            ]
+        subs = sorted([*subs, *again], key=lambda s: s.student)
         done, todo = _prepare_jobs(
             subs,
             root,
             assignment,
             out,
             max_total=max_total,
-            settings=(cell_timeout, notebook_timeout, chosen),
+            settings=settings,
             force=force,
             progress=say,
         )
         state = [due.isoformat() if due else "", *decisions, "", *problems]
-        if not todo and _recorded(out, assignment, done.values(), state):
+        if not todo and _recorded(out, assignment, state):
             say("nothing new to grade; the gradebook, grades.csv and the reports are up to date")
             return [done[s] for s in sorted(done)], problems
         from nbgrader.api import Gradebook
@@ -457,7 +603,7 @@ def grade(
         # Each result goes into the gradebook as it arrives, while the other kernels run;
         # a run killed part-way records every result again when it is started again.
         with _grading(todo, jobs or default_jobs(), say, max_total) as graded:
-            url = _ensure_gradebook(root, assignment, out)
+            url, manual = _ensure_gradebook(root, assignment, out, points, say)
             with Gradebook(url) as gb:
                 if due is not None:
                     gb.update_or_create_assignment(assignment, duedate=due)
@@ -466,15 +612,25 @@ def grade(
                 for r in graded:
                     done[r.student] = r
                     _record(gb, assignment, r)
+                if manual:  # made again: every other student's result goes back in too
+                    for path in _result_files(out, assignment):
+                        other = load_result(path)
+                        if other is not None and other.student not in done:
+                            _record(gb, assignment, other)
+                    _restore_manual(gb, assignment, manual, say)
         if todo:
             say(f"graded {len(todo)} submission(s) in {time.monotonic() - start:.1f} s")
+        for r in done.values():  # each is now graded with this version
+            if r.exercise != exercise:
+                r.exercise = exercise
+                save_result(result_path(out, assignment, r.student), r)
         results = [done[s] for s in sorted(done)]
         rows = _gradebook_rows(url, assignment)
         _write_csv(out / "grades.csv", assignment, rows)
         from rlcourse.grading.reports import write_reports
 
         write_reports(out, assignment, root, url, due=due, decisions=decisions, problems=problems)
-        _mark_recorded(out, assignment, results, state)
+        _mark_recorded(out, assignment, state)
     finally:
         quiet.__exit__(None, None, None)
     return results, problems

@@ -11,6 +11,7 @@ import logging
 import tempfile
 from pathlib import Path
 
+import nbformat
 from nbgrader.api import Base
 from nbgrader.converters import GenerateAssignment
 from nbgrader.coursedir import CourseDirectory
@@ -19,10 +20,12 @@ from sqlalchemy import create_engine, text
 
 from rlcourse.grading.course import (
     RELEASE_DIR,
+    SOURCE_DIGEST_KEY,
     assignments,
     ensure_tools_on_path,
     nbgrader_config,
     require_assignment,
+    source_digest,
 )
 from rlcourse.grading.errors import UserError
 
@@ -73,8 +76,18 @@ def generate(
             app.start()
         except Exception as err:
             raise UserError(f"generating {name} failed: {err}") from None
-        written.append(release / name / f"{name}.ipynb")
+        path = release / name / f"{name}.ipynb"
+        _stamp(path, source_digest(root, name))
+        written.append(path)
     return written
+
+
+def _stamp(path: Path, digest: str) -> None:
+    """Record in the released notebook which source it was made from: ``grade`` and ``check``
+    then tell a stale release at once, without generating it again."""
+    nb = nbformat.read(path, as_version=4)
+    nb.metadata.setdefault("rlcourse", {})[SOURCE_DIGEST_KEY] = digest
+    nbformat.write(nb, path)
 
 
 def release(root: Path, names: list[str] | None = None) -> list[Path]:

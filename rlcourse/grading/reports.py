@@ -19,10 +19,9 @@ from pathlib import Path
 
 from nbgrader.api import Gradebook
 
-from rlcourse.grading.course import source_notebook_path
 from rlcourse.grading.mistakes import question_titles, section_html, tally
 from rlcourse.grading.notebooks import read_notebook, test_cells
-from rlcourse.grading.results import load_result, result_path, write_atomic
+from rlcourse.grading.results import load_result, result_path, snapshot_path, write_atomic
 
 
 def _rows(url: str, assignment: str, questions: list[str], due: datetime | None):  # noqa: ANN202
@@ -77,7 +76,7 @@ def write_reports(
     problems: list[str],
 ) -> None:
     """Write ``grades-questions.csv`` and ``summary.html`` for ``assignment`` into ``out``."""
-    source = read_notebook(source_notebook_path(root, assignment))
+    source = read_notebook(snapshot_path(out, assignment, "source"))  # as graded
     questions = [c.metadata.nbgrader["grade_id"] for c in test_cells(source)]
     rows = _rows(url, assignment, questions, due)
     buffer = io.StringIO()

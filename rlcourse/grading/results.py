@@ -63,6 +63,9 @@ class StudentResult:
     digest: str = ""
     seconds: float = 0.0  # on the clock, the whole of grading this file
     kernel_cpu_seconds: float = 0.0  # CPU of the student's kernel (start-up, answers, tests)
+    #: The version of the exercise and the grader this was graded with (see
+    #: ``rlcourse.grading.grade``): a result whose version is not the current one is stale.
+    exercise: str = ""
 
     def to_json(self) -> dict:
         data = asdict(self)
