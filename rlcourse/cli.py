@@ -90,11 +90,13 @@ def _progress(heading: str) -> Callable[[CellResult], None]:
 def _check(args: argparse.Namespace) -> int:
     from rlcourse.grading.selfcheck import run_check
 
+    course = _course(args, Path(args.notebook).parent)
     assignment, results, notes = run_check(
         Path(args.notebook),
         cell_timeout=args.timeout,
         notebook_timeout=args.notebook_timeout,
         on_test=_progress("running the visible tests (one line per test as it ends):"),
+        course=course,
     )
     print(f"{assignment}: {args.notebook}")
     answer_notes = [n for n in notes if n.startswith("answer cell")]
@@ -124,8 +126,9 @@ def _submit(args: argparse.Namespace) -> int:
 
     notebook = Path(args.notebook)
     out = Path(args.out) if args.out else None
-    hand_in = prepare(notebook, args.student, out, replace=args.replace)
-    lines, passed = ([], True) if args.no_check else _visible_tests(notebook)
+    course = _course(args, notebook.parent)
+    hand_in = prepare(notebook, args.student, out, replace=args.replace, course=course)
+    lines, passed = ([], True) if args.no_check else _visible_tests(notebook, course)
     missing = unanswered(hand_in.notebook)
     if missing:
         lines.append(
@@ -146,13 +149,15 @@ def _submit(args: argparse.Namespace) -> int:
     return 0
 
 
-def _visible_tests(notebook: Path) -> tuple[list[str], bool]:
+def _visible_tests(notebook: Path, course: Path) -> tuple[list[str], bool]:
     """Run the notebook's visible tests as ``check`` does: what ``submit`` says of them, and
     whether all of them passed."""
     from rlcourse.grading.selfcheck import run_check
 
     _, results, notes = run_check(
-        notebook, on_test=_progress("running the visible tests first (--no-check skips them):")
+        notebook,
+        on_test=_progress("running the visible tests first (--no-check skips them):"),
+        course=course,
     )
     total = sum(r.score for r in results)
     possible = sum(r.max_score for r in results)
@@ -165,32 +170,35 @@ def _visible_tests(notebook: Path) -> tuple[list[str], bool]:
 
 
 def _grade(args: argparse.Namespace) -> int:
-    from rlcourse.grading.course import STATE_DIR, find_root
+    from rlcourse.grading.course import STATE_DIR
     from rlcourse.grading.grade import grade
 
-    root = find_root()
-    if args.out:
-        out = Path(args.out)
-    elif Path.cwd().resolve().is_relative_to(root):
-        out = root / STATE_DIR
-    else:  # never inside a package checkout the instructor is not working in
-        out = Path.cwd() / STATE_DIR
-    due = _due(args.due) if args.due else None
+    root = _course(args, Path.cwd(), writes=True)
+    out = Path(args.out) if args.out else root / STATE_DIR
+    print(f"grading into: {out.resolve()}", file=sys.stderr)
 
     def progress(line: str) -> None:
         print(line, file=sys.stderr, flush=True)
 
+    files = [Path(f) for f in args.files]
+    if args.student:  # graded again from the files kept in the grading folder
+        from rlcourse.grading.grade import kept_files
+
+        files += kept_files(out, args.assignment, args.student)
     results, problems = grade(
         root,
         args.assignment,
-        [Path(f) for f in args.files],
+        files,
         out,
         cell_timeout=args.timeout,
         notebook_timeout=args.notebook_timeout,
         jobs=args.jobs,
         isolation=args.isolation,
-        force=args.force,
-        due=due,
+        force=args.force or bool(args.student),
+        due=args.due,
+        late_penalty=args.late_penalty,
+        zero_after=args.late_zero_after,
+        roster=Path(args.roster) if args.roster else None,
         progress=progress,
     )
     rows = [
@@ -214,34 +222,56 @@ def _grade(args: argparse.Namespace) -> int:
     return 1 if problems else 0
 
 
-def _due(text: str):  # noqa: ANN202 -- a datetime
-    from rlcourse.grading.collect import parse_utc
-
-    try:
-        return parse_utc(text)
-    except Exception:
-        raise UserError(f"--due {text!r} is not a date (e.g. 2026-03-01T23:59)") from None
-
-
 def _release(args: argparse.Namespace) -> int:
-    from rlcourse.grading.course import find_root
     from rlcourse.grading.release import release
 
-    for path in release(find_root(), args.assignments or None):
+    for path in release(_course(args, Path.cwd(), writes=True), args.assignments or None):
         print(path)
     return 0
+
+
+def _course(args: argparse.Namespace, start: Path, *, writes: bool = False) -> Path:
+    """The course folder the command acts on (``--course``, else the one ``start`` is in),
+    said on stderr: a command run from the wrong folder shows it at once."""
+    from rlcourse.grading.course import find_root
+
+    given = Path(args.course) if args.course else None
+    root = find_root(start, given=given, writes=writes)
+    print(f"course: {root}", file=sys.stderr)
+    return root
+
+
+def _positive(text: str) -> int:
+    """An argparse type: a whole number of at least 1."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{value} is not at least 1")
+    return value
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``rlcourse`` command."""
     parser = _Parser(prog="rlcourse", description=__doc__.splitlines()[0])
+    common = _Parser(add_help=False)
+    common.add_argument(
+        "--course",
+        metavar="DIR",
+        help="the course folder (default: the one the current folder is in)",
+    )
     sub = parser.add_subparsers(dest="command", parser_class=_Parser)
-    p = sub.add_parser("check", help="run a notebook's visible tests and show the points")
+    p = sub.add_parser(
+        "check", help="run a notebook's visible tests and show the points", parents=[common]
+    )
     p.add_argument("notebook")
-    p.add_argument("--timeout", type=int, default=CELL_TIMEOUT, help="seconds per cell")
-    p.add_argument("--notebook-timeout", type=int, default=NOTEBOOK_TIMEOUT, help="in all")
+    p.add_argument("--timeout", type=_positive, default=CELL_TIMEOUT, help="seconds per cell")
+    p.add_argument("--notebook-timeout", type=_positive, default=NOTEBOOK_TIMEOUT, help="in all")
     p.set_defaults(run=_check)
-    p = sub.add_parser("submit", help="write the file to hand in", description=SUBMIT_HELP)
+    p = sub.add_parser(
+        "submit", help="write the file to hand in", description=SUBMIT_HELP, parents=[common]
+    )
     p.add_argument("notebook")
     p.add_argument("--student", help="your student id")
     p.add_argument("--out", help="folder for the file (default: the current folder)")
@@ -254,13 +284,17 @@ def build_parser() -> argparse.ArgumentParser:
         help="do not run the visible tests first (you have just run `rlcourse check`)",
     )
     p.set_defaults(run=_submit)
-    p = sub.add_parser("grade", help="autograde submissions, write feedback and grades.csv")
+    p = sub.add_parser(
+        "grade", help="autograde submissions, write feedback and grades.csv", parents=[common]
+    )
     p.add_argument("assignment")
     p.add_argument("files", nargs="*", metavar="FILE")
     p.add_argument("--out", help="grading folder (default: grading/ in the course)")
-    p.add_argument("--timeout", type=int, default=CELL_TIMEOUT, help="seconds per cell")
-    p.add_argument("--notebook-timeout", type=int, default=NOTEBOOK_TIMEOUT, help="in all")
-    p.add_argument("--jobs", "-j", type=int, default=None, help="parallel kernels (all cores)")
+    p.add_argument("--timeout", type=_positive, default=CELL_TIMEOUT, help="seconds per cell")
+    p.add_argument("--notebook-timeout", type=_positive, default=NOTEBOOK_TIMEOUT, help="in all")
+    p.add_argument(
+        "--jobs", "-j", type=_positive, default=None, help="parallel kernels (all cores)"
+    )
     p.add_argument(
         "--isolation",
         choices=["auto", "bwrap", "none"],
@@ -268,9 +302,35 @@ def build_parser() -> argparse.ArgumentParser:
         help="sandbox for student code (auto: bubblewrap, refusing to run without it)",
     )
     p.add_argument("--force", action="store_true", help="regrade work already done")
-    p.add_argument("--due", help="due date (ISO, UTC unless it says): marks late submissions")
+    p.add_argument(
+        "--student",
+        action="append",
+        metavar="ID",
+        help="grade this student again from the file kept in the grading folder (manual "
+        "scores and comments are kept); may be given more than once",
+    )
+    p.add_argument(
+        "--due",
+        help="due date and time, ISO 8601 (2026-03-01T23:59+01:00; UTC if no zone; a date "
+        "alone is its end): kept for later runs",
+    )
+    p.add_argument(
+        "--late-penalty",
+        type=float,
+        metavar="PERCENT",
+        help="percent of the maximum off per day or part of a day late (kept)",
+    )
+    p.add_argument(
+        "--late-zero-after", type=float, metavar="DAYS", help="0 points after DAYS late (kept)"
+    )
+    p.add_argument(
+        "--roster",
+        metavar="CSV",
+        help="class list (id,name,email as an LMS exports it): rows for non-submitters, "
+        "files of unknown ids named and not graded (kept)",
+    )
     p.set_defaults(run=_grade)
-    p = sub.add_parser("release", help="regenerate exercises/ from solutions/")
+    p = sub.add_parser("release", help="regenerate exercises/ from solutions/", parents=[common])
     p.add_argument("assignments", nargs="*")
     p.set_defaults(run=_release)
     return parser
@@ -282,8 +342,10 @@ def main(argv: list[str] | None = None) -> int:
         args = build_parser().parse_args(argv)
         if not getattr(args, "run", None):
             raise UserError("choose a command: check, submit, grade or release (see --help)")
-        if args.command == "grade" and not args.files:
-            raise UserError("no submissions given: rlcourse grade ASSIGNMENT FILE...")
+        if args.command == "grade" and not args.files and not args.student:
+            raise UserError(
+                "no submissions given: rlcourse grade ASSIGNMENT FILE... (or --student ID)"
+            )
         return args.run(args)
     except UserError as err:
         print(f"rlcourse: error: {err}", file=sys.stderr)

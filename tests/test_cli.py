@@ -30,7 +30,9 @@ def run(
 
 def assert_one_line_error(proc: subprocess.CompletedProcess[str], *fragments: str) -> None:
     assert proc.returncode == 2, (proc.returncode, proc.stdout, proc.stderr)
-    lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
+    # Every command first names the course folder (and grade its grading folder) it acts on.
+    said = ("course: ", "grading into: ")
+    lines = [ln for ln in proc.stderr.splitlines() if ln.strip() and not ln.startswith(said)]
     assert len(lines) == 1, proc.stderr
     assert lines[0].startswith("rlcourse: error: ")
     assert "Traceback" not in proc.stderr + proc.stdout
@@ -124,8 +126,8 @@ def test_grade_reports_unattributable_files_and_grades_the_rest(files, tmp_path)
     assert "Traceback" not in proc.stderr + proc.stdout
     assert "ok1" in proc.stdout and "10/10" in proc.stdout
     assert (out / "grades.csv").read_text().splitlines() == [
-        "student,assignment,score,max_score",
-        f"ok1,{A},10,10",
+        "student,assignment,score,max_score,note",
+        f"ok1,{A},10,10,",
     ]
     assert (out / "feedback" / "ok1" / A / f"{A}.html").is_file()
 

@@ -85,9 +85,9 @@ def test_release_fetch_submit_collect_grade(tmp_path) -> None:
     )
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert (out / "grades.csv").read_text().splitlines() == [
-        "student,assignment,score,max_score",
-        f"alice,{A},10,10",
-        f"bob,{A},0,10",
+        "student,assignment,score,max_score,note",
+        f"alice,{A},10,10,",
+        f"bob,{A},0,10,",
     ]
     stamp = (collected / "alice" / A / "timestamp.txt").read_text().strip()
     detail = (out / f"grades-questions-{A}.csv").read_text()

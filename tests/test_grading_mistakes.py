@@ -194,6 +194,7 @@ def _gradebook(out: Path, results: list[StudentResult]) -> str:
     from nbgrader.api import Gradebook
 
     from rlcourse.grading.grade import _record
+    from rlcourse.grading.late import LatePolicy
     from rlcourse.grading.notebooks import test_cells
     from rlcourse.grading.release import create_gradebook
 
@@ -210,7 +211,7 @@ def _gradebook(out: Path, results: list[StudentResult]) -> str:
             )
         for r in results:
             save_result(result_path(out, A, r.student), r)
-            _record(gb, A, r)
+            _record(gb, A, r, LatePolicy())
     return url
 
 
@@ -229,8 +230,16 @@ def test_the_summary_page_says_what_went_wrong_by_question(tmp_path: Path) -> No
     results.append(_student("s3", **{**full, "test_recycling_robot": "NameError: name 'P'"}))
     results.append(_student("s4", **full))
     results.append(StudentResult("s5", Path("s5.ipynb"), notes=["s5.ipynb: not a notebook"]))
+    import shutil
+
+    from rlcourse.grading.late import LatePolicy
+    from rlcourse.grading.results import snapshot_path
+
     url = _gradebook(tmp_path, results)
-    write_reports(tmp_path, A, ROOT, url, due=None, decisions=[], problems=[])
+    snapshot = snapshot_path(tmp_path, A, "source")
+    snapshot.parent.mkdir(parents=True)
+    shutil.copyfile(ROOT / "solutions" / A / f"{A}.ipynb", snapshot)
+    write_reports(tmp_path, A, ROOT, url, policy=LatePolicy(), decisions=[], problems=[])
     summary = (tmp_path / f"summary-{A}.html").read_text(encoding="utf-8")
     text = "".join(_page(summary).text)
     section = text[text.index("What went wrong, by question") : text.index("Submissions with")]

@@ -98,11 +98,11 @@ def test_jobs_2_gives_the_same_bytes_as_jobs_1(runs, tmp_path) -> None:
     assert (tmp_path / "grades.csv").read_bytes() == (serial / "grades.csv").read_bytes()
     lines = (serial / "grades.csv").read_text().splitlines()
     assert lines == [
-        "student,assignment,score,max_score",
-        f"s1,{A},10,10",
-        f"s2,{A},0,10",
-        f"s3,{A},8,10",
-        f"s4,{A},10,10",
+        "student,assignment,score,max_score,note",
+        f"s1,{A},10,10,",
+        f"s2,{A},0,10,",
+        f"s3,{A},8,10,",
+        f"s4,{A},10,10,",
     ]
 
 
@@ -147,4 +147,4 @@ def test_regrading_one_student_changes_only_that_row(runs, tmp_path) -> None:
     before = (serial / "grades.csv").read_text().splitlines()
     after = (out / "grades.csv").read_text().splitlines()
     changed = [(b, a) for b, a in zip(before, after, strict=True) if b != a]
-    assert changed == [(f"s3,{A},8,10", f"s3,{A},10,10")]
+    assert changed == [(f"s3,{A},8,10,", f"s3,{A},10,10,")]

@@ -14,6 +14,7 @@ other is named in the report and left alone.
 from __future__ import annotations
 
 import json
+import re
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
@@ -22,6 +23,7 @@ import dateutil.parser
 import dateutil.tz
 
 from rlcourse.grading.notebooks import METADATA_KEY
+from rlcourse.grading.roster import Member, match, suggestion
 from rlcourse.grading.submit import student_from_filename, valid_student_id
 
 
@@ -87,15 +89,35 @@ def expand(paths: list[Path], assignment: str) -> list[Path]:
     for path in paths:
         if path.is_dir():
             files += sorted(path.glob(f"*/{assignment}/{assignment}.ipynb"))
-            files += sorted(path.glob(f"{assignment}--*.ipynb"))
+            # as rlcourse submit names them, or as an LMS hands them back (a prefix of its own)
+            files += sorted(path.glob(f"*{assignment}--*.ipynb"))
         else:
             files.append(path)
     return files
 
 
+_COPY_RE = re.compile(r" \(\d+\)$")
+
+
+def _downloaded_student(path: Path, assignment: str) -> str | None:
+    """The id in a hand-in's name as an LMS or a browser gives it back: what follows
+    ``<assignment>--`` anywhere in the name (Canvas and Moodle put the student's name and
+    numbers before it), without the `` (1)`` of a second download."""
+    marker = f"{assignment}--"
+    if path.suffix != ".ipynb" or marker not in path.stem:
+        return None
+    return _COPY_RE.sub("", path.stem.rsplit(marker, 1)[1]).strip() or None
+
+
 def identify(path: Path, assignment: str) -> tuple[Submission | None, str]:
     """The submission a file is, or ``None`` and why it belongs to nobody."""
-    student = student_from_filename(path, assignment) or _collected_student(path, assignment)
+    student = (
+        student_from_filename(path, assignment)
+        or _collected_student(path, assignment)
+        or _downloaded_student(path, assignment)
+    )
+    if student and not valid_student_id(student):
+        student = _downloaded_student(path, assignment)
     if not student or not valid_student_id(student):
         return None, (
             f"{path}: no student id in its name or folder (expected {assignment}--ID.ipynb, "
@@ -125,9 +147,12 @@ def identify(path: Path, assignment: str) -> tuple[Submission | None, str]:
     return Submission(student, path, stamp, notes), ""
 
 
-def choose(paths: list[Path], assignment: str) -> tuple[list[Submission], list[str], list[str]]:
+def choose(
+    paths: list[Path], assignment: str, roster: dict[str, Member] | None = None
+) -> tuple[list[Submission], list[str], list[str]]:
     """Attribute ``paths``; return the submissions to grade (one per student, in order of
-    student id), the files that belong to nobody, and what was decided about duplicates."""
+    student id), the files that belong to nobody (or, with a ``roster``, to nobody on it),
+    and what was decided about duplicates."""
     chosen: dict[str, Submission] = {}
     others: dict[str, list[Submission]] = {}
     problems: list[str] = []
@@ -136,6 +161,16 @@ def choose(paths: list[Path], assignment: str) -> tuple[list[Submission], list[s
         if sub is None:
             problems.append(why)
             continue
+        if roster is not None:
+            member = match(sub.student, roster)
+            if member is None:
+                problems.append(
+                    f"{path}: student {sub.student!r} is not on the roster"
+                    f"{suggestion(sub.student, roster)}; not graded (rename the file, or add "
+                    "the student to the roster)"
+                )
+                continue
+            sub.student = member
         old = chosen.get(sub.student)
         if old is None:
             chosen[sub.student] = sub

@@ -32,19 +32,44 @@ NOTEBOOK_TIMEOUT = 180
 ONE_THREAD_ENV = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 
 
-def find_root(start: Path | None = None) -> Path:
-    """Return the course root: the nearest folder above ``start`` holding ``nbgrader_config.py``
-    and ``solutions/``, else the checkout that holds this package (an editable install)."""
+def is_course(folder: Path) -> bool:
+    """Does ``folder`` hold a course (``nbgrader_config.py`` and ``solutions/``)?"""
+    return (folder / "nbgrader_config.py").is_file() and (folder / SOURCE_DIR).is_dir()
+
+
+def find_root(
+    start: Path | None = None, *, given: Path | None = None, writes: bool = False
+) -> Path:
+    """Return the course root.
+
+    ``given`` (``--course``) is used as it is, if it is a course. Otherwise the nearest folder
+    at or above ``start`` (the current folder) that is a course. Outside any course, a command
+    that only reads (``check``, ``submit``) falls back to the checkout holding this package (an
+    editable install); one that ``writes`` into the course (``grade``, ``release``) refuses:
+    it would otherwise rewrite another folder than the one the instructor works in.
+    """
+    if given is not None:
+        folder = given.expanduser().resolve()
+        if not folder.is_dir():
+            raise UserError(f"--course {given}: no such folder")
+        if not is_course(folder):
+            raise UserError(
+                f"--course {given}: not a course folder (it needs nbgrader_config.py and "
+                f"{SOURCE_DIR}/)"
+            )
+        return folder
     here = (start or Path.cwd()).resolve()
     for folder in (here, *here.parents):
-        if (folder / "nbgrader_config.py").is_file() and (folder / SOURCE_DIR).is_dir():
+        if is_course(folder):
             return folder
     package_root = Path(__file__).resolve().parents[2]
-    if (package_root / SOURCE_DIR).is_dir():
+    if is_course(package_root) and not writes:
         return package_root
+    hint = f" (the package's own course is {package_root}: pass --course {package_root})"
     raise UserError(
-        "cannot find the course folder (one with nbgrader_config.py and solutions/); "
-        "run this inside the rlcourse checkout"
+        f"{here} is not inside a course folder (one with nbgrader_config.py and {SOURCE_DIR}/): "
+        "run this in the course folder, or name it with --course DIR"
+        + (hint if is_course(package_root) else "")
     )
 
 

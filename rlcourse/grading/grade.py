@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import csv
 import io
+import json
 import multiprocessing
 import multiprocessing.util
 import os
@@ -36,11 +37,12 @@ import warnings
 from collections.abc import Callable, Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from contextlib import contextmanager
-from datetime import datetime
+from dataclasses import asdict
+from datetime import UTC, datetime
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from rlcourse.grading.collect import Submission, choose, identify, parse_utc
+from rlcourse.grading.collect import Submission, choose, expand, identify, parse_utc
 from rlcourse.grading.course import (
     CELL_TIMEOUT,
     NOTEBOOK_TIMEOUT,
@@ -51,6 +53,13 @@ from rlcourse.grading.course import (
     source_notebook_path,
 )
 from rlcourse.grading.errors import UserError
+from rlcourse.grading.late import (
+    LatePolicy,
+    current_policy,
+    describe_lateness,
+    mark_feedback,
+    parse_due,
+)
 from rlcourse.grading.notebooks import read_notebook, test_cells
 from rlcourse.grading.results import (
     GRADER_VERSION,
@@ -62,6 +71,7 @@ from rlcourse.grading.results import (
     snapshot_path,
     write_atomic,
 )
+from rlcourse.grading.roster import Member, kept_roster
 from rlcourse.grading.sandbox import Isolation, acquire_uid, choose_isolation
 
 if TYPE_CHECKING:
@@ -73,7 +83,7 @@ if TYPE_CHECKING:
 # grade or record, so that a re-run with nothing new to do costs about a second.
 
 Progress = Callable[[str], None]
-CSV_COLUMNS = ["student", "assignment", "score", "max_score"]
+CSV_COLUMNS = ["student", "assignment", "score", "max_score", "note"]
 
 
 def default_jobs() -> int:
@@ -155,7 +165,12 @@ def _manual_entries(assignment) -> dict:  # noqa: ANN001 -- nbgrader's Assignmen
         for nb in sub.notebooks:
             for g in nb.grades:
                 if g.manual_score is not None or g.extra_credit:
-                    grades[(sub.student.id, g.name)] = (g.manual_score, g.extra_credit)
+                    grades[(sub.student.id, g.name)] = (
+                        g.manual_score,
+                        g.extra_credit,
+                        g.auto_score,
+                        g.max_score,
+                    )
             for c in nb.comments:
                 if c.manual_comment:
                     comments[(sub.student.id, c.name)] = c.manual_comment
@@ -165,7 +180,7 @@ def _manual_entries(assignment) -> dict:  # noqa: ANN001 -- nbgrader's Assignmen
 def _restore_manual(gb: Gradebook, assignment: str, kept: dict, say: Progress) -> None:
     """Put back what :func:`_manual_entries` kept; name what no longer has a cell."""
     lost = []
-    for (student, cell), (score, extra) in kept.get("grades", {}).items():
+    for (student, cell), (score, extra, *_) in kept.get("grades", {}).items():
         try:
             g = gb.find_grade(cell, assignment, assignment, student)
         except Exception:  # noqa: BLE001 -- the cell or the submission is gone
@@ -180,6 +195,26 @@ def _restore_manual(gb: Gradebook, assignment: str, kept: dict, say: Progress) -
     gb.db.commit()
     if lost:
         say(f"{assignment}: manual entries whose cell is gone, not kept: {', '.join(lost)}")
+
+
+def _manual_notes(url: str, assignment: str) -> dict[str, list[str]]:
+    """What the instructor entered by hand for each student (nbgrader's formgrader or its
+    API), said as the student's console line, summary row and feedback page say it."""
+    from nbgrader.api import Gradebook
+
+    with Gradebook(url) as gb:
+        entries = _manual_entries(gb.find_assignment(assignment))
+    notes: dict[str, list[str]] = {}
+    for (student, cell), (score, extra, auto, top) in sorted(entries["grades"].items()):
+        if score is not None:
+            notes.setdefault(student, []).append(
+                f"{cell}: {score:g}/{top:g} given by the instructor (the tests gave {auto or 0:g})"
+            )
+        if extra:
+            notes.setdefault(student, []).append(f"{cell}: {extra:g} extra credit")
+    for (student, cell), text in sorted(entries["comments"].items()):
+        notes.setdefault(student, []).append(f"instructor's comment on {cell}: {text}")
+    return notes
 
 
 def _exercise_key(out: Path, assignment: str, settings: tuple[int, int, Isolation]) -> str:
@@ -434,40 +469,69 @@ def _grading(
         pool.shutdown(wait=True, cancel_futures=True)
 
 
-def _record(gb: Gradebook, assignment: str, r: StudentResult) -> None:
-    """Put one student's result in the gradebook (committed before the next student's)."""
+def _record(gb: Gradebook, assignment: str, r: StudentResult, policy: LatePolicy) -> None:
+    """Put one student's result, and its late penalty, in the gradebook (committed before
+    the next student's)."""
     gb.update_or_create_student(r.student)
     stamp = parse_utc(r.submitted_at) if r.submitted_at else None
     sub = gb.update_or_create_submission(assignment, r.student, timestamp=stamp)
     scores = {c.grade_id: c.score for c in r.cells}
+    penalty = policy.penalty(r.score, r.max_score, r.submitted_at)
     for notebook in sub.notebooks:
         for g in notebook.grades:
             g.auto_score = scores.get(g.name, 0.0)
             g.needs_manual_grade = False
+        notebook.late_submission_penalty = penalty or None
     gb.db.commit()
 
 
-def _gradebook_rows(url: str, assignment: str) -> dict[str, tuple[float, float]]:
+def _mark_page(r: StudentResult | None, policy: LatePolicy, manual: list[str]) -> None:
+    """Say on the student's feedback page how late the work was and what it cost, and what
+    the instructor gave or wrote by hand."""
+    if r is None or r.feedback is None:
+        return
+    late = policy.lateness(r.submitted_at)
+    lines = []
+    if late is not None:
+        penalty = policy.penalty(r.score, r.max_score, r.submitted_at)
+        text = f"Late by {describe_lateness(late)} (due {policy.due_at.isoformat(sep=' ')})"
+        lines.append(text + (f": {penalty:g} points off." if penalty else "."))
+    mark_feedback(r.feedback, [*lines, *manual])
+
+
+def _gradebook_rows(
+    url: str, assignment: str, roster: dict[str, Member] | None
+) -> dict[str, tuple[float, float, str]]:
+    """Each student's score after any late penalty, the maximum, and a note: every roster
+    student is there, with 0 and "no submission" when they handed in nothing."""
     from nbgrader.api import Gradebook
 
     with Gradebook(url) as gb:
-        return {
-            s.student.id: (float(s.score), float(s.max_score))
-            for s in gb.find_assignment(assignment).submissions
-        }
+        found = gb.find_assignment(assignment)
+        rows: dict[str, tuple[float, float, str]] = {}
+        for s in found.submissions:
+            penalty = float(s.late_submission_penalty or 0.0)
+            note = f"late: {penalty:g} points off" if penalty else ""
+            rows[s.student.id] = (max(0.0, float(s.score) - penalty), float(s.max_score), note)
+        top = float(found.max_score)
+    for member in (roster or {}).values():
+        rows.setdefault(member.id, (0.0, top, "no submission"))
+    return rows
 
 
-def _write_csv(path: Path, assignment: str, rows: dict[str, tuple[float, float]]) -> None:
+def _write_csv(path: Path, assignment: str, rows: dict[str, tuple[float, float, str]]) -> None:
     """Write ``grades.csv``: this assignment's rows as the gradebook has them, other
     assignments' rows as they were."""
     kept: dict[tuple[str, str], list[str]] = {}
     if path.is_file():
         with path.open(newline="", encoding="utf-8") as handle:
             for row in csv.DictReader(handle):
-                if set(CSV_COLUMNS) <= set(row) and row["assignment"] != assignment:
-                    kept[(row["assignment"], row["student"])] = [row[c] for c in CSV_COLUMNS]
-    for student, (score, max_score) in rows.items():
-        kept[(assignment, student)] = [student, assignment, f"{score:g}", f"{max_score:g}"]
+                if set(CSV_COLUMNS[:4]) <= set(row) and row["assignment"] != assignment:
+                    kept[(row["assignment"], row["student"])] = [
+                        row.get(c) or "" for c in CSV_COLUMNS
+                    ]
+    for student, (score, max_score, note) in rows.items():
+        kept[(assignment, student)] = [student, assignment, f"{score:g}", f"{max_score:g}", note]
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
     writer.writerow(CSV_COLUMNS)
@@ -528,15 +592,21 @@ def grade(
     jobs: int | None = None,
     isolation: str = "auto",
     force: bool = False,
-    due: datetime | None = None,
+    due: datetime | str | None = None,
+    late_penalty: float | None = None,
+    zero_after: float | None = None,
+    roster: Path | None = None,
     progress: Progress | None = None,
 ) -> tuple[list[StudentResult], list[str]]:
     """Grade ``files`` for ``assignment`` into ``out``; write the gradebook, feedback,
-    ``grades.csv``, ``grades-questions.csv`` and ``summary.html``.
+    ``grades.csv``, ``grades-questions.csv``, the LMS exports and ``summary.html``.
 
-    Returns one result per student graded in this run (sorted by student) and the problems
-    that kept a file from being attributed to any student (those files get no row). Raises
-    :class:`UserError` when student code cannot be isolated, unless ``isolation="none"``.
+    ``due``, ``late_penalty`` and ``zero_after`` change the assignment's late policy (see
+    :mod:`rlcourse.grading.late`; ``None`` keeps the stored value); ``roster`` gives the class
+    list (see :mod:`rlcourse.grading.roster`; ``None`` keeps the stored one). Returns one result
+    per student graded in this run (sorted by student) and the problems that kept a file from
+    being graded (those files get no row). Raises :class:`UserError` for bad input, and when
+    student code cannot be isolated, unless ``isolation="none"``.
     """
     ensure_tools_on_path()
     require_assignment(root, assignment)
@@ -545,11 +615,114 @@ def grade(
     stale_release = release_problem(root, assignment)
     if stale_release:
         raise UserError(stale_release)
+    missing = [str(f) for f in files if not Path(f).exists()]
+    if missing:
+        raise UserError(f"no such file or folder: {', '.join(missing)} (check the path)")
+    if not expand(files, assignment):
+        raise UserError(
+            f"no {assignment} submissions in {', '.join(map(str, files))}: expected "
+            f"{assignment}--ID.ipynb files, or ID/{assignment}/{assignment}.ipynb as "
+            "nbgrader's collect writes"
+        )
+    if isinstance(due, datetime):  # a naive datetime is UTC
+        due = (due if due.tzinfo else due.replace(tzinfo=UTC)).isoformat()
+    due = parse_due(due) if isinstance(due, str) else None
     say = progress or (lambda _line: None)
     chosen = choose_isolation(isolation)
     say(chosen.describe())
-    out = out.resolve()
-    out.mkdir(parents=True, exist_ok=True)
+    out = _usable_folder(out)
+    with _locked(out):
+        policy = current_policy(
+            out, assignment, due=due, late_penalty=late_penalty, zero_after=zero_after
+        )
+        say(f"{assignment}: {policy.describe()}")
+        members = kept_roster(out, roster)
+        if members is not None:
+            say(f"roster: {len(members)} students ({out / 'roster.csv'})")
+        return _grade(
+            root,
+            assignment,
+            files,
+            out,
+            settings=(cell_timeout, notebook_timeout, chosen),
+            jobs=jobs,
+            force=force,
+            policy=policy,
+            roster=members,
+            say=say,
+        )
+
+
+def kept_files(out: Path, assignment: str, students: list[str]) -> list[Path]:
+    """The files of ``students`` kept in the grading folder ``out`` (``submitted/``), for
+    grading them again; a :class:`UserError` naming any student with none."""
+    paths = {s: out / "submitted" / s / assignment / f"{assignment}.ipynb" for s in students}
+    missing = [s for s, p in paths.items() if not p.is_file()]
+    if missing:
+        raise UserError(
+            f"no {assignment} file kept for {', '.join(missing)} in {out / 'submitted'}: give "
+            "their file to grade"
+        )
+    return list(paths.values())
+
+
+def _usable_folder(out: Path) -> Path:
+    """``out`` made if need be, or a :class:`UserError` saying why it cannot be used."""
+    out = out.expanduser().resolve()
+    if out.exists() and not out.is_dir():
+        raise UserError(f"--out {out} is a file, not a folder: give a folder for the grading")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        probe = out / f".probe-{os.getpid()}"
+        probe.write_text("")
+        probe.unlink()
+    except OSError as err:
+        raise UserError(
+            f"--out {out} cannot be written ({err.strerror}): give another folder"
+        ) from None
+    return out
+
+
+@contextmanager
+def _locked(out: Path) -> Iterator[None]:
+    """Hold ``out``'s lock while a run writes there: a second ``grade`` on the same folder is
+    refused (two runs would interleave their writes to the gradebook and the CSV files)."""
+    import fcntl
+
+    path = out / ".grading.lock"
+    handle = path.open("a+", encoding="utf-8")
+    try:
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            handle.seek(0)
+            holder = handle.read().strip() or "another process"
+            raise UserError(
+                f"{out} is being graded into by {holder}: wait for that run to finish, or "
+                "grade into another --out"
+            ) from None
+        handle.seek(0)
+        handle.truncate()
+        handle.write(f"`rlcourse grade` (pid {os.getpid()}, started {time.strftime('%H:%M:%S')})")
+        handle.flush()
+        yield
+    finally:
+        handle.close()
+
+
+def _grade(
+    root: Path,
+    assignment: str,
+    files: list[Path],
+    out: Path,
+    *,
+    settings: tuple[int, int, Isolation],
+    jobs: int | None,
+    force: bool,
+    policy: LatePolicy,
+    roster: dict[str, Member] | None,
+    say: Progress,
+) -> tuple[list[StudentResult], list[str]]:
     quiet = _quiet()
     try:
         changes = _snapshot(root, assignment, out)
@@ -561,9 +734,8 @@ def grade(
             for c in test_cells(source)
         }
         max_total = sum(points.values())
-        settings = (cell_timeout, notebook_timeout, chosen)
         exercise = _exercise_key(out, assignment, settings)
-        subs, problems, decisions = choose(files, assignment)
+        subs, problems, decisions = choose(files, assignment, roster)
         for line in decisions:
             say(line)
         again, lost = _stale_elsewhere(out, assignment, exercise, {s.student for s in subs})
@@ -593,7 +765,7 @@ def grade(
             force=force,
             progress=say,
         )
-        state = [due.isoformat() if due else "", *decisions, "", *problems]
+        state = [json.dumps(asdict(policy)), *sorted(roster or ()), "", *decisions, "", *problems]
         if not todo and _recorded(out, assignment, state):
             say("nothing new to grade; the gradebook, grades.csv and the reports are up to date")
             return [done[s] for s in sorted(done)], problems
@@ -605,18 +777,28 @@ def grade(
         with _grading(todo, jobs or default_jobs(), say, max_total) as graded:
             url, manual = _ensure_gradebook(root, assignment, out, points, say)
             with Gradebook(url) as gb:
-                if due is not None:
-                    gb.update_or_create_assignment(assignment, duedate=due)
-                for student in sorted(done):
-                    _record(gb, assignment, done[student])
+                due_at = policy.due_at
+                gb.update_or_create_assignment(
+                    assignment,
+                    duedate=due_at.astimezone(UTC).replace(tzinfo=None) if due_at else None,
+                )
+                fresh = set()
                 for r in graded:
                     done[r.student] = r
-                    _record(gb, assignment, r)
-                if manual:  # made again: every other student's result goes back in too
-                    for path in _result_files(out, assignment):
-                        other = load_result(path)
-                        if other is not None and other.student not in done:
-                            _record(gb, assignment, other)
+                    fresh.add(r.student)
+                    _record(gb, assignment, r, policy)
+                # Every other result goes in again too: a new policy or roster, or a gradebook
+                # made again, changes their rows as well.
+                for path in _result_files(out, assignment):
+                    other = load_result(path)
+                    if other is not None and other.student not in fresh:
+                        _record(gb, assignment, other, policy)
+                for member in (roster or {}).values():
+                    first, last = member.first_last
+                    gb.update_or_create_student(
+                        member.id, first_name=first, last_name=last, email=member.email or None
+                    )
+                if manual:
                     _restore_manual(gb, assignment, manual, say)
         if todo:
             say(f"graded {len(todo)} submission(s) in {time.monotonic() - start:.1f} s")
@@ -625,12 +807,29 @@ def grade(
                 r.exercise = exercise
                 save_result(result_path(out, assignment, r.student), r)
         results = [done[s] for s in sorted(done)]
-        rows = _gradebook_rows(url, assignment)
+        manual_notes = _manual_notes(url, assignment)
+        for path in _result_files(out, assignment):
+            other = load_result(path)
+            _mark_page(other, policy, manual_notes.get(other.student, []) if other else [])
+        rows = _gradebook_rows(url, assignment, roster)
         _write_csv(out / "grades.csv", assignment, rows)
         from rlcourse.grading.reports import write_reports
 
-        write_reports(out, assignment, root, url, due=due, decisions=decisions, problems=problems)
+        write_reports(
+            out,
+            assignment,
+            root,
+            url,
+            policy=policy,
+            decisions=decisions,
+            problems=problems,
+            manual=manual_notes,
+        )
         _mark_recorded(out, assignment, state)
+        for r in results:  # the console shows the gradebook's final word
+            score, _, note = rows.get(r.student, (r.score, r.max_score, ""))
+            r.score = score
+            r.notes = [*r.notes, *([note] if note else []), *manual_notes.get(r.student, [])]
     finally:
         quiet.__exit__(None, None, None)
     return results, problems

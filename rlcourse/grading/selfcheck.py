@@ -34,6 +34,7 @@ from rlcourse.grading.course import (
     ONE_THREAD_ENV,
     ensure_tools_on_path,
     find_root,
+    release_problem,
 )
 from rlcourse.grading.notebooks import (
     grade_id,
@@ -319,6 +320,7 @@ def run_check(
     cell_timeout: int = CELL_TIMEOUT,
     notebook_timeout: int = NOTEBOOK_TIMEOUT,
     on_test: Callable[[CellResult], None] | None = None,
+    course: Path | None = None,
 ) -> tuple[str, list[CellResult], list[str]]:
     """Execute the notebook at ``path`` (a copy: the file is not changed) and score its tests.
 
@@ -330,6 +332,8 @@ def run_check(
         Seconds per cell and for the whole notebook, as at grading.
     on_test : callable, optional
         Called with each test cell's :class:`CellResult` as soon as that cell has run.
+    course : Path, optional
+        The course folder (default: the one the notebook is in, see ``find_root``).
 
     Returns
     -------
@@ -341,12 +345,15 @@ def run_check(
         written by test cells.
     """
     ensure_tools_on_path()
-    root = find_root(path.parent)
+    root = find_root(path.parent, given=course)
     nb = read_notebook(path)
     assignment = require_assignment_notebook(nb, root, path, None)
     reference = release_notebook(root, assignment)
     nb, notes = repair(nb, reference)
     notes += restore_tests(nb, reference)
+    stale = release_problem(root, assignment)
+    if stale:  # the visible tests checked here may not be the ones graded
+        notes.append(stale)
     clear_outputs(nb)
     config = Config()
     config.BoundedExecute.timeout = cell_timeout

@@ -29,14 +29,15 @@ from rlcourse.grading.course import find_root
 from rlcourse.grading.errors import UserError
 from rlcourse.grading.notebooks import METADATA_KEY, read_notebook, require_assignment_notebook
 
-_STUDENT_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$")
+_STUDENT_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.@+-]{0,127}$")
 #: The line the release puts in every answer cell; a student's own ``raise
 #: NotImplementedError("...")`` with a message of theirs is an answer, not this.
 _PLACEHOLDER_RE = re.compile(r"^[ \t]*raise NotImplementedError(\(\))?[ \t]*(#.*)?$", re.M)
 
 
 def valid_student_id(student: str) -> bool:
-    """Ids are letters, digits, ``_``, ``.`` and ``-`` (they become folder names)."""
+    """Ids are letters, digits, ``_``, ``.``, ``-``, ``@`` and ``+`` (they become folder names;
+    e-mail logins are ids too)."""
     return bool(_STUDENT_RE.match(student)) and ".." not in student
 
 
@@ -61,7 +62,12 @@ class HandIn:
 
 
 def prepare(
-    path: Path, student: str | None, out: Path | None = None, *, replace: bool = False
+    path: Path,
+    student: str | None,
+    out: Path | None = None,
+    *,
+    replace: bool = False,
+    course: Path | None = None,
 ) -> HandIn:
     """Check everything that can stop a hand-in, before any test runs.
 
@@ -79,7 +85,7 @@ def prepare(
             f"student id {student!r} is not valid: use letters, digits, '_', '.' or '-'"
         )
     nb = read_notebook(path)
-    assignment = require_assignment_notebook(nb, find_root(path.parent), path, None)
+    assignment = require_assignment_notebook(nb, find_root(path.parent, given=course), path, None)
     dest = (out or Path.cwd()) / f"{assignment}--{student}.ipynb"
     earlier = None
     if dest.exists():
