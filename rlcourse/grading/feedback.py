@@ -31,7 +31,7 @@ from nbconvert.preprocessors import CSSHTMLHeaderPreprocessor
 from nbformat.notebooknode import NotebookNode
 from traitlets.config import Config
 
-from rlcourse.grading.notebooks import grade_id, is_test_cell
+from rlcourse.grading.mistakes import question_titles
 from rlcourse.grading.preprocessors import GradingNotes, HideHiddenTests
 from rlcourse.grading.results import StudentResult, write_atomic
 
@@ -98,21 +98,6 @@ _TEX_IN_TEXT = re.compile(
     r"|(?<![\\$])\$(?P<i1>[^$]+?)(?<!\\)\$|\\\((?P<i2>.+?)\\\)",
     re.S,
 )
-
-
-def question_titles(nb: NotebookNode) -> dict[str, str]:
-    """grade id of each test cell -> the heading of the question it belongs to."""
-    titles, heading = {}, ""
-    for cell in nb.cells:
-        if cell.cell_type == "markdown":
-            for line in cell.source.splitlines():
-                if line.startswith("#"):
-                    heading = line.lstrip("#").strip()
-                    break
-        elif is_test_cell(cell):
-            gid = grade_id(cell)
-            titles[gid] = f"{heading}: {gid}" if heading else gid
-    return titles
 
 
 @functools.cache
@@ -434,7 +419,8 @@ def _write_feedback(nb: NotebookNode, result: StudentResult, out: Path, assignme
 
     def name(match: re.Match) -> str:
         gid = match.group(1)
-        return f'<a href="#{gid}">{typeset_text(titles.get(gid, gid))}</a>'
+        label = f"{titles[gid]}: {gid}" if gid in titles else gid
+        return f'<a href="#{gid}">{typeset_text(label)}</a>'
 
     body = re.sub(r'<a href="#([^"]+)">Test cell</a>', name, body)
     body = _LATEX_OUTPUT.sub(
