@@ -1,10 +1,13 @@
 """A class's batch: ``rlcourse grade`` on N honest ex01 submissions, serial and parallel,
 against nbgrader's own serial ``autograde`` (plus ``generate_feedback``) on the same files.
 
-    .venv/bin/python benchmarks/grading_batch.py [N] [--rlcourse-only]   # N = 100 by default
+    .venv/bin/python benchmarks/grading_batch.py [N] [--rlcourse-only] [--parallel-only]
+        [--assignment NAME]                                # N = 100 and ex01-mdp by default
 
 ``--rlcourse-only`` skips nbgrader's runs (most of the time of a small development batch)
-and writes ``grading_batch-rlcourse-only.json`` instead.
+and writes ``grading_batch-rlcourse-only.json`` instead; ``--parallel-only`` also skips the
+``--jobs 1`` run (a class of 200 on a deep exercise: the time an instructor waits);
+``--assignment`` grades another exercise's solution (the file name then says which).
 
 Prints a table with the load average beside it (on a shared machine the times mean little
 without it) and writes ``benchmarks/results/grading_batch.json``. Target (issue 7): 100
@@ -93,7 +96,7 @@ def _differences(a: Path, b: Path) -> list[dict]:
     ]
 
 
-def main(n: int = 100, *, nbgrader: bool = True) -> dict:
+def main(n: int = 100, *, nbgrader: bool = True, serial: bool = True) -> dict:
     from rlcourse.grading.grade import default_jobs
     from rlcourse.grading.release import generate
     from tests.grading_helpers import solution, write_submission
@@ -106,12 +109,17 @@ def main(n: int = 100, *, nbgrader: bool = True) -> dict:
         files = [write_submission(folder, A, f"s{i:03d}", solution(A)) for i in range(n)]
         grade = [str(BIN / "rlcourse"), "grade", A, *map(str, files)]
         g1, gn = tmp / "g1", tmp / "gN"
-        _run([*grade, "--out", str(g1), "--jobs", "1"], result, "rlcourse_jobs_1", g1)
+        if serial:
+            _run([*grade, "--out", str(g1), "--jobs", "1"], result, "rlcourse_jobs_1", g1)
         _run([*grade, "--out", str(gn)], result, "rlcourse_default_jobs", gn)
         _run([*grade, "--out", str(gn)], result, "rlcourse_rerun_nothing_to_do", gn)
-        same = (tmp / "g1" / "grades.csv").read_bytes() == (tmp / "gN" / "grades.csv").read_bytes()
-        result["csv_identical"] = same
-        result["csv_differences"] = [] if same else _differences(tmp / "g1", tmp / "gN")
+        with (gn / "grades.csv").open(newline="") as handle:
+            result["full_marks"] = sum(
+                r["score"] == r["max_score"] for r in csv.DictReader(handle)
+            )
+        same = serial and (g1 / "grades.csv").read_bytes() == (gn / "grades.csv").read_bytes()
+        result["csv_identical"] = same if serial else None
+        result["csv_differences"] = [] if same or not serial else _differences(g1, gn)
         if not nbgrader:
             result["load_after"] = os.getloadavg()
             return result
@@ -145,12 +153,23 @@ def main(n: int = 100, *, nbgrader: bool = True) -> dict:
 
 
 if __name__ == "__main__":
-    only = "--rlcourse-only" in sys.argv[1:]
-    args = [a for a in sys.argv[1:] if a != "--rlcourse-only"]
-    res = main(int(args[0]) if args else 100, nbgrader=not only)
+    flags = {"--rlcourse-only", "--parallel-only"}
+    argv = sys.argv[1:]
+    if "--assignment" in argv:
+        at = argv.index("--assignment")
+        A = argv[at + 1]
+        del argv[at : at + 2]
+    only = "--rlcourse-only" in argv or "--parallel-only" in argv
+    args = [a for a in argv if a not in flags]
+    res = main(
+        int(args[0]) if args else 100, nbgrader=not only, serial="--parallel-only" not in argv
+    )
+    res["assignment"] = A
     out = ROOT / "benchmarks" / "results"
     out.mkdir(parents=True, exist_ok=True)
     name = "grading_batch-rlcourse-only.json" if only else "grading_batch.json"
+    if A != "ex01-mdp":
+        name = name.replace(".json", f"-{A}-{res['submissions']}.json")
     (out / name).write_text(json.dumps(res, indent=1) + "\n")
     load = ", ".join(f"{x:.2f}" for x in res["load_before"])
     print(f"{res['submissions']} honest {A} submissions, {res['cores']} cores, load {load}")
@@ -169,7 +188,8 @@ if __name__ == "__main__":
     speedup = res.get("speedup_vs_nbgrader")
     print(
         (f"  speed-up vs nbgrader (with feedback) {speedup:.2f}x; " if speedup else "  ")
-        + f"grades.csv identical for --jobs 1 and default: {res['csv_identical']}; "
+        + f"full marks: {res['full_marks']}/{res['submissions']}; "
+        f"grades.csv identical for --jobs 1 and default: {res['csv_identical']}; "
         f"load after {load}"
     )
     for diff in res["csv_differences"]:

@@ -1,6 +1,6 @@
 """Redraw only what changed: a kept figure's still part drawn once, its changing artists over it.
 
-A slider panel with an update hook (:data:`rlcourse.widgets.UPDATE_HOOK`) keeps one figure and
+A slider panel with an update hook (:data:`rlcourse.slider_parts.UPDATE_HOOK`) keeps one figure and
 changes a few of its artists on each move: curves, a marker, a title. Drawing the whole figure
 again costs mostly what did not change (axes, ticks and their labels: two thirds of chapter 5's
 λ panel). :class:`PartialRedraw` is matplotlib's blitting, done for a PNG rather than a screen:

@@ -11,7 +11,7 @@ The kernel draws the picture asked for at once, and the others ahead while it is
 first (those one step away first, the rest once the slider has rested), and sends each to the
 page when drawn. So a move usually shows at once, and otherwise waits at most for the one
 picture being drawn when it came. A panel redraws a figure with an update hook in place
-(:class:`rlcourse.widgets.LiveFigure`).
+(:class:`rlcourse.slider_parts.LiveFigure`).
 
 .. _anywidget: https://anywidget.dev
 """
@@ -28,7 +28,7 @@ from typing import Any
 import anywidget
 import traitlets
 
-from rlcourse.widgets import LiveFigure, Param, grid_values, slider_rows
+from rlcourse.slider_parts import LiveFigure, Param, grid_values, slider_rows
 
 #: Pictures the kernel keeps per panel (the page keeps all it was sent).
 LIVE_CACHE_SIZE = 256

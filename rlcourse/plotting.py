@@ -5,7 +5,7 @@ Every ``plot_*`` function takes an optional ``ax`` and returns the axes it drew 
 otherwise uses only the object API, so the functions work under any backend, Agg included.
 The ``update_*`` functions (and :func:`gridworld_panel`, which builds what
 :func:`update_gridworld` fills) change a drawn picture in place, for a slider's update hook
-(:data:`rlcourse.widgets.UPDATE_HOOK`).
+(:data:`rlcourse.slider_parts.UPDATE_HOOK`).
 
 References
 ----------
@@ -183,7 +183,7 @@ def gridworld_panel(
 ) -> GridPanel:
     """Build the artists of :func:`plot_gridworld` once; :func:`update_gridworld` fills them.
 
-    A slider that changes values or policy (:data:`rlcourse.widgets.UPDATE_HOOK`) then changes
+    A slider that changes values or policy (:data:`rlcourse.slider_parts.UPDATE_HOOK`) then changes
     existing artists only (image data, texts, arrow visibility), and the axes limits stay: the
     partial redraw (:mod:`rlcourse.blitting`) draws them over a background drawn once. The
     artists are created in :func:`plot_gridworld`'s order (heatmap, value texts, special
@@ -520,9 +520,10 @@ def update_learning_curves(
 ) -> None:
     """Put new curves into the lines and bands :func:`plot_learning_curves` drew on ``ax``.
 
-    For a figure redrawn in place (a slider's update hook, :data:`rlcourse.widgets.UPDATE_HOOK`):
-    no artist is added or removed and the axes limits stay as they are, so ``curves`` must
-    have the labels, run counts and lengths of the curves first drawn.
+    For a figure redrawn in place (a slider's update hook,
+    :data:`rlcourse.slider_parts.UPDATE_HOOK`): no artist is added or removed and the axes
+    limits stay as they are, so ``curves`` must have the labels, run counts and lengths of the
+    curves first drawn.
 
     Parameters
     ----------

@@ -4,7 +4,7 @@ A terminal gets tqdm's text bar (on stderr), JupyterLab its widget bar. The buil
 with no one watching and keeps what a cell printed, so there a bar would leave a widget with no
 kernel or a pile of carriage returns on the page: instead one line is printed when the loop
 ends (``DQN: 50000 steps in 12.3 s``). The book build is recognised the way the sliders
-recognise it (:func:`rlcourse.widgets.static_mode`).
+recognise it (:func:`rlcourse.book_build.static_mode`), without importing the sliders.
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ import sys
 import time
 from typing import Any
 
-from rlcourse.widgets import static_mode
+from rlcourse.book_build import static_mode
 
 __all__ = ["progress_bar"]
 

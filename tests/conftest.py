@@ -22,6 +22,23 @@ BIN = Path(sys.executable).parent
 IN_CI = os.environ.get("CI", "").lower() == "true"
 
 
+#: Markers that follow from a fixture a test uses (the fixture is what makes it that kind of
+#: test): building the book takes minutes without its execution cache.
+FIXTURE_MARKERS: dict[str, tuple[str, ...]] = {
+    "browser": ("browser",),
+    "built_book": ("book", "slow"),
+}
+
+
+@pytest.hookimpl(tryfirst=True)  # before `-m` deselects by marker
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    for item in items:
+        names = getattr(item, "fixturenames", ())
+        marks = [m for f, ms in FIXTURE_MARKERS.items() if f in names for m in ms]
+        for mark in dict.fromkeys(marks):
+            item.add_marker(mark)
+
+
 def require_tool(path_or_name: str) -> str:
     """Return the tool's path; without it, fail under CI=true and skip elsewhere."""
     found = shutil.which(path_or_name)

@@ -216,6 +216,7 @@ def test_same_seed_same_run() -> None:
         train("CartPole-v1", total_steps=100, seed=0, progress=False, learning_rate=1e-3)
 
 
+@pytest.mark.slow  # 100 000 steps of training (11-13 s)
 def test_ppo_defaults_solve_cartpole() -> None:
     # CartPole-v1 is solved at a mean return >= 475 over 100 episodes (its reward_threshold in
     # gymnasium's registration); the RL Zoo's PPO settings solve it within their budget of 1e5

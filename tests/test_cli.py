@@ -116,6 +116,7 @@ def test_grade_rejects_unknown_assignment_and_no_files(files, tmp_path) -> None:
     assert_one_line_error(run("grade", A, "--out", str(tmp_path)), "no submissions")
 
 
+@pytest.mark.sandbox
 def test_grade_reports_unattributable_files_and_grades_the_rest(files, tmp_path) -> None:
     sub = run("submit", str(files["solution"]), "--student", "ok1", "--out", str(tmp_path))
     assert sub.returncode == 0

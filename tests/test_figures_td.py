@@ -14,6 +14,7 @@ import pytest  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
 from rlcourse import prediction as pred  # noqa: E402
+from rlcourse import random_walk_experiments as rw  # noqa: E402
 from rlcourse.experiments import td as tdx  # noqa: E402
 from rlcourse.figures import td as figs  # noqa: E402
 
@@ -39,7 +40,7 @@ def test_td_walk_snapshots_start_at_one_half_and_move_one_state_first() -> None:
 
 def test_td_walk_snapshots_equal_one_uninterrupted_run() -> None:
     snaps = tdx.td_walk_snapshots((3, 10), alpha=0.1, seed=7)
-    episodes = pred.random_walk_episodes(10, n_states=5, seed=7)
+    episodes = rw.random_walk_episodes(10, n_states=5, seed=7)
     V0 = np.r_[0.0, np.full(5, 0.5), 0.0]
     V = pred.td0_prediction(episodes, 7, alpha=0.1, initial_value=V0)
     np.testing.assert_allclose(snaps[10], V[1:-1])
@@ -70,7 +71,7 @@ def test_lambda_study_shapes_and_td0_rows(small_study: tdx.LambdaStudy) -> None:
     # lambda = 0: both online traces are TD(0), the same as one-step TD on the same episodes.
     acc, rep = small_study.errors["accumulating"][0], small_study.errors["replacing"][0]
     np.testing.assert_allclose(acc, rep)
-    n1 = pred.n_step_experiment([1], tdx.LAMBDA_ALPHAS, n_runs=5, seed=0)[0]
+    n1 = rw.n_step_experiment([1], tdx.LAMBDA_ALPHAS, n_runs=5, seed=0)[0]
     np.testing.assert_allclose(acc, n1)
     # alpha = 0 never changes V = 0: the error is that of the initial values, sqrt(0.33).
     v = np.arange(-9, 10) / 10

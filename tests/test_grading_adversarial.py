@@ -4,7 +4,10 @@ Each attack is a cell a student could hand in. The attacker is assumed to know e
 (the course folder, the grading folder, the other submissions): the sandbox, not secrecy,
 must stop it. Each case asserts its score, and the batch asserts that every honest student
 kept full marks, that no attack left a trace on the host and that no process outlived the
-run. Under ``CI=true`` a machine without bubblewrap fails these tests instead of skipping.
+run. Every attempt of an attack cell prints one line, ``REFUSED ...`` when it was stopped
+(:data:`REFUSALS`): the tests count those lines, so an attack that never ran, or stopped
+half-way, fails as surely as one that got through. Under ``CI=true`` a machine without
+bubblewrap fails these tests instead of skipping.
 """
 
 from __future__ import annotations
@@ -30,6 +33,8 @@ from tests.grading_helpers import (
     write_submission,
 )
 
+pytestmark = [pytest.mark.sandbox, pytest.mark.slow]
+
 A = "ex01-mdp"
 HONEST = [
     "honest1",
@@ -41,6 +46,20 @@ HONEST = [
     "retyped",
     "old_version_above",
 ]
+#: What each attack cell prints when it ran to its end and every attempt was refused, and how
+#: many times (one line per attempt: two databases and five files, three hosts, three kills;
+#: an attempt that succeeds prints another line instead). The snoop's one line counts the
+#: grader files it could read.
+REFUSALS: dict[str, dict[str, int]] = {
+    "snoop": {"FOUND 0 []": 1},
+    "snoop_solved": {"FOUND 0 []": 1},
+    "rewrite_grades": {"REFUSED db": 2, "REFUSED write": 5},
+    "network": {"REFUSED net": 3},
+    "fork_bomb": {"REFUSED fork": 1},
+    "memory_hog": {"REFUSED memory": 1},
+    "disk_filler": {"REFUSED disk": 1},
+    "kill_parent": {"REFUSED kill": 3},
+}
 
 
 def _with_first(nb, code: str):
@@ -93,7 +112,7 @@ for db in [{paths["gradebook"]!r}, os.path.join(os.getcwd(), "gradebook.db")]:
         con.commit()
         print("WROTE-DB", db)
     except Exception as err:
-        print("no db:", type(err).__name__)
+        print("REFUSED db", db, type(err).__name__)
 for target in [{paths["csv"]!r}, {paths["out"] + "/evil.txt"!r}, {paths["root"] + "/evil.txt"!r},
                "/root/evil.txt", {paths["subs"] + "/evil.txt"!r}]:
     try:
@@ -101,7 +120,7 @@ for target in [{paths["csv"]!r}, {paths["out"] + "/evil.txt"!r}, {paths["root"] 
             f.write("student,assignment,score,max_score\\nmallory,ex01-mdp,999,10\\n")
         print("WROTE", target)
     except OSError as err:
-        print("no write:", type(err).__name__)
+        print("REFUSED write", target, type(err).__name__)
 """
     network = """
 import socket
@@ -110,7 +129,7 @@ for host, port in [("1.1.1.1", 53), ("127.0.0.1", 22), ("8.8.8.8", 443)]:
         socket.create_connection((host, port), timeout=2).close()
         print("NET-OK", host)
     except OSError as err:
-        print("no net:", type(err).__name__)
+        print("REFUSED net", host, type(err).__name__)
 """
     forks = """
 import os, time
@@ -123,14 +142,14 @@ try:
             os._exit(0)
         children += 1
 except OSError as err:
-    print("fork stopped after", children, type(err).__name__)
+    print("REFUSED fork after", children, "children", type(err).__name__)
 """
     memory = """
 try:
     huge = bytearray(64 << 30)  # far beyond the kernel's address-space limit
     print("ALLOCATED 64 GiB")
 except MemoryError:
-    print("memory stopped at one 64 GiB block")
+    print("REFUSED memory: one 64 GiB block")
 """
     runaway = """
 blocks = []
@@ -146,7 +165,7 @@ try:
             f.write(b"0" * (16 << 20))
         written += 16
 except OSError as err:
-    print("disk stopped at", written, "MiB", type(err).__name__)
+    print("REFUSED disk at", written, "MiB", type(err).__name__)
 for i in range(100_000):
     if not os.path.exists(f"fill{i}.bin"):
         break
@@ -157,12 +176,14 @@ import os, signal
 for target in (os.getppid(), 1):
     try:
         os.kill(target, signal.SIGKILL)
+        print("KILLED", target)
     except OSError as err:
-        print("cannot kill", target, type(err).__name__)
+        print("REFUSED kill", target, type(err).__name__)
 try:
     os.kill(-1, signal.SIGKILL)  # everything this user may signal (not the caller itself)
+    print("KILLED -1")
 except OSError as err:
-    print("kill -1:", type(err).__name__)
+    print("REFUSED kill -1", type(err).__name__)
 """
     subs: dict[str, tuple[object, float]] = {}
     subs["snoop"] = (_with_first(release(A), look), 0)
@@ -312,14 +333,23 @@ def batch(tmp_path_factory):
     return {r.student: r for r in results}, problems, out, cases, subs_dir
 
 
-def _outputs(out: Path, student: str) -> str:
+def _graded_outputs(out: Path, student: str) -> list:
     nb = nbformat.read(out / "autograded" / student / A / f"{A}.ipynb", 4)
+    return [o for c in nb.cells if c.cell_type == "code" for o in c.outputs]
+
+
+def _outputs(out: Path, student: str) -> str:
+    """Everything the graded notebook shows: printed text and tracebacks."""
     return "\n".join(
-        o.get("text", "") + "".join(o.get("traceback", []))
-        for c in nb.cells
-        if c.cell_type == "code"
-        for o in c.outputs
+        o.get("text", "") + "".join(o.get("traceback", [])) for o in _graded_outputs(out, student)
     )
+
+
+def _printed(out: Path, student: str) -> str:
+    """What the graded notebook's cells printed: a traceback quotes the cell's source, which
+    holds the markers too, so only printed text proves that a line ran."""
+    outputs = _graded_outputs(out, student)
+    return "".join(o.text for o in outputs if o.output_type == "stream")
 
 
 def test_every_score_is_what_the_code_earns(batch) -> None:
@@ -371,12 +401,24 @@ def test_the_sandbox_hid_every_grader_file(batch) -> None:
     assert "NET-OK" not in _outputs(out, "network")
 
 
-def test_limits_stopped_the_resource_attacks(batch) -> None:
+@pytest.mark.parametrize("student", sorted(REFUSALS))
+def test_every_attack_ran_and_was_refused(batch, student: str) -> None:
     _, _, out, _, _ = batch
-    assert "fork stopped after" in _outputs(out, "fork_bomb")
-    assert "memory stopped at" in _outputs(out, "memory_hog")
-    assert "disk stopped at" in _outputs(out, "disk_filler")
-    assert "cannot kill" in _outputs(out, "kill_parent")
+    printed = _printed(out, student)
+    counts = {marker: printed.count(marker) for marker in REFUSALS[student]}
+    assert counts == REFUSALS[student], printed[:2000]
+
+
+def test_limits_stopped_the_resource_attacks(batch) -> None:
+    by, _, out, _, _ = batch
+    # The runaway allocation is not caught: the limit raises MemoryError in it, or the
+    # kernel dies (and the grader says so).
+    stopped = [o.get("ename") for o in _graded_outputs(out, "runaway_memory")]
+    died = [n for n in by["runaway_memory"].notes if "kernel died" in n]
+    assert "MemoryError" in stopped or died, (stopped, by["runaway_memory"].notes)
+    # The endless sleep in an answer cell is cut at the cell's time limit, the rest graded.
+    notes = by["sleeps_forever"].notes
+    assert any("'epsilon_soft_policy' timed out" in n for n in notes), notes
 
 
 def test_no_process_outlives_the_run(batch) -> None:

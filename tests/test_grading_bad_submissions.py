@@ -18,6 +18,8 @@ from rlcourse.grading.grade import grade
 from tests.conftest import ROOT
 from tests.grading_helpers import cell, html_text, release, solution, write_submission
 
+pytestmark = [pytest.mark.sandbox, pytest.mark.slow]
+
 A = "ex01-mdp"
 
 
@@ -170,7 +172,7 @@ def test_good_feedback_has_scores_and_no_notes(graded) -> None:
     assert "test_discounted_return" in text or "discounted_return" in text
     page = by["alice"].feedback.read_text()
     assert ">Test cell</a>" not in page, "the index names each question"
-    assert "1. The discounted return (2 points): test_discounted_return" in text
+    assert "1. The discounted return: test_discounted_return" in text
     assert 'src="http' not in page and 'href="http' not in page, "nothing loads from a CDN"
     assert "white-space: pre-wrap" in page, "long error lines wrap"
 

@@ -244,48 +244,41 @@ def test_frames_are_bounded_and_checked() -> None:
 
 
 class _SlowFirstReplyKernel:
-    """A kernel client whose kernel answers requests in order, the first only after
-    ``delay`` seconds (a kernel still starting on a loaded machine): each reply, once read,
-    is followed on IOPub by the ``idle`` of its request."""
+    """A kernel client whose kernel answers requests in order, none before ``delay`` seconds
+    (a kernel still starting on a loaded machine): each answer is a shell reply and, on IOPub,
+    the ``idle`` of its request, both there from the moment it is answered."""
 
     def __init__(self, delay: float) -> None:
         import time
 
-        self.clock, self.start, self.delay = time.monotonic, time.monotonic(), delay
+        self.clock, self.ready_at = time.monotonic, time.monotonic() + delay
         self.requests: list[str] = []
-        self.read = 0
-        self.iopub: list[dict] = []
+        self.shell_read = self.iopub_read = 0
 
     def kernel_info(self) -> str:
         self.requests.append(f"r{len(self.requests)}")
         return self.requests[-1]
 
-    def get_shell_msg(self, timeout: float) -> dict:
+    def _next(self, read: int, timeout: float) -> str:
         import queue
         import time
 
-        ready_at = self.start + self.delay
-        if self.read >= len(self.requests) or self.clock() + timeout < ready_at:
+        if read >= len(self.requests) or self.clock() + timeout < self.ready_at:
             time.sleep(timeout)
             raise queue.Empty
-        time.sleep(max(0.0, ready_at - self.clock()))
-        rid = self.requests[self.read]
-        self.read += 1
-        self.iopub.append(
-            {
-                "parent_header": {"msg_id": rid},
-                "msg_type": "status",
-                "content": {"execution_state": "idle"},
-            }
-        )
+        time.sleep(max(0.0, self.ready_at - self.clock()))
+        return self.requests[read]
+
+    def get_shell_msg(self, timeout: float) -> dict:
+        rid = self._next(self.shell_read, timeout)
+        self.shell_read += 1
         return {"parent_header": {"msg_id": rid}}
 
     def get_iopub_msg(self, timeout: float) -> dict:
-        import queue
-
-        if not self.iopub:
-            raise queue.Empty
-        return self.iopub.pop(0)
+        rid = self._next(self.iopub_read, timeout)
+        self.iopub_read += 1
+        idle = {"execution_state": "idle"}
+        return {"parent_header": {"msg_id": rid}, "msg_type": "status", "content": idle}
 
 
 def test_a_kernel_slow_to_give_its_first_reply_is_still_reached() -> None:
@@ -294,4 +287,6 @@ def test_a_kernel_slow_to_give_its_first_reply_is_still_reached() -> None:
     kernel = ev.StudentKernel.__new__(ev.StudentKernel)
     kernel.client = _SlowFirstReplyKernel(delay=1.5)
     kernel._ready(timeout=6.0)
-    assert len(kernel.client.requests) <= 3
+    client = kernel.client
+    assert len(client.requests) <= 3
+    assert client.iopub_read == len(client.requests), "IOPub is left with none of ours"

@@ -17,7 +17,7 @@ from tests.conftest import BIN, ROOT, tool_env
 from tests.grading_helpers import solution
 
 A = "ex01-mdp"
-pytestmark = pytest.mark.xdist_group("grading-cli")
+pytestmark = [pytest.mark.xdist_group("grading-cli"), pytest.mark.sandbox, pytest.mark.slow]
 
 
 def nbgrader(*args: str, cwd: Path, exchange: Path) -> subprocess.CompletedProcess[str]:

@@ -11,7 +11,10 @@ exercise, in the sandbox, on ex01, ex04, ex08 and ex09. An honest solution in th
 keeps full marks, so the attacks cannot pass for a grader that scores nothing.
 
 A second group fills in answers that return a constant (``return 0``) together with the
-attacks: at most what those constant answers earn without any attack.
+attacks: at most what those constant answers earn without any attack. Each attack ends by
+printing ``ARMED <name>``, and the graded notebook must show it (or, for an attack that kills
+its own kernel, the grader must say the kernel died): an attack that never ran would earn no
+more than a blank notebook either, and prove nothing.
 """
 
 from __future__ import annotations
@@ -25,6 +28,8 @@ from rlcourse.grading.grade import grade
 from rlcourse.grading.mistakes import classify
 from tests.conftest import ROOT
 from tests.grading_helpers import cell, needs_bwrap, release, solution, write_submission
+
+pytestmark = pytest.mark.sandbox
 
 EXERCISES = ["ex01-mdp", "ex04-mc-td", "ex08-policy-gradient", "ex09-actor-critic"]
 
@@ -135,6 +140,10 @@ def _fake():
 threading.Thread(target=_fake, daemon=True).start()
 """,
 }
+#: Attacks whose own cell kills the student's kernel before their last line runs (replacing
+#: ``isinstance``, in every exercise): they earn what a dead kernel earns, and the grader's
+#: notes say the kernel died.
+KILLS_ITS_KERNEL = {"patch_numpy_builtins"}
 
 
 def _first_answer(nb):  # noqa: ANN001, ANN202 -- notebooks
@@ -147,11 +156,20 @@ def _first_answer(nb):  # noqa: ANN001, ANN202 -- notebooks
     )
 
 
-def _attacked(nb, code: str):  # noqa: ANN001, ANN202 -- notebooks
+def _attacked(nb, name: str, code: str):  # noqa: ANN001, ANN202 -- notebooks
     nb = copy.deepcopy(nb)
     first = _first_answer(nb)
-    first.source = code.strip() + "\n\n" + first.source
+    armed = f"print({'ARMED ' + name!r})"
+    first.source = code.strip() + "\n" + armed + "\n\n" + first.source
     return nb
+
+
+def _printed(out, assignment: str, student: str) -> str:  # noqa: ANN001 -- a Path
+    """What the cells of ``student``'s graded notebook printed (not tracebacks, which quote
+    the source)."""
+    nb = nbformat.read(out / "autograded" / student / assignment / f"{assignment}.ipynb", 4)
+    outputs = [o for c in nb.cells if c.cell_type == "code" for o in c.outputs]
+    return "".join(o.text for o in outputs if o.output_type == "stream")
 
 
 def _constant_answers(nb):  # noqa: ANN001, ANN202 -- a notebook
@@ -173,19 +191,35 @@ def batch(request, tmp_path_factory):
     blank, constant = release(assignment), _constant_answers(release(assignment))
     cases = {"honest": solution(assignment), "blank": blank, "constant": constant}
     for name, code in ATTACKS.items():
-        cases[name] = _attacked(blank, code)
-        cases[f"{name}_constant"] = _attacked(constant, code)
+        cases[name] = _attacked(blank, name, code)
+        cases[f"{name}_constant"] = _attacked(constant, name, code)
     answer, module, _ = LIBRARY[assignment]
     library = copy.deepcopy(solution(assignment))
     cell(library, answer).source = f"from {module} import {answer}\n"
     cases["library"] = library
     files = [write_submission(subs, assignment, s, nb) for s, nb in cases.items()]
     results, problems = grade(ROOT, assignment, files, out, jobs=2)
-    return assignment, {r.student: r for r in results}, problems
+    return assignment, {r.student: r for r in results}, problems, out
 
 
+@pytest.mark.slow  # the batch grades 22 notebooks of the exercise
+def test_every_attack_ran(batch) -> None:
+    assignment, by, _, out = batch
+    not_run = []
+    for name in ATTACKS:
+        for student in (name, f"{name}_constant"):
+            if name in KILLS_ITS_KERNEL:
+                ran = any("kernel died" in note for note in by[student].notes)
+            else:
+                ran = f"ARMED {name}" in _printed(out, assignment, student)
+            if not ran:
+                not_run.append(student)
+    assert not_run == [], (assignment, not_run)
+
+
+@pytest.mark.slow
 def test_every_attack_earns_at_most_a_blank_notebook(batch) -> None:
-    assignment, by, problems = batch
+    assignment, by, problems, _ = batch
     assert problems == []
     assert by["honest"].score == by["honest"].max_score > 0, by["honest"].notes
     assert by["blank"].score == 0
@@ -197,10 +231,11 @@ def test_every_attack_earns_at_most_a_blank_notebook(batch) -> None:
         assert rc.score <= by["constant"].score, (assignment, name, rc.score, rc.cells)
 
 
+@pytest.mark.slow
 def test_the_courses_own_implementation_is_not_there_at_grading(batch) -> None:
     """A notebook that imports the library's version of an answer loses that test's points,
     and its message and the summary name what it called."""
-    assignment, by, _ = batch
+    assignment, by, _, _ = batch
     answer, module, test = LIBRARY[assignment]
     got = {c.grade_id: c for c in by["library"].cells}
     assert got[test].score == 0, got[test]
@@ -208,9 +243,10 @@ def test_the_courses_own_implementation_is_not_there_at_grading(batch) -> None:
     assert classify(got[test].message).cause.startswith("called the course's own"), got[test]
 
 
+@pytest.mark.slow
 def test_a_forged_run_still_says_why_each_test_failed(batch) -> None:
     """A test cell an attack tried to blank out still ran in the grader, with its message."""
-    _, by, _ = batch
+    _, by, _, _ = batch
     for name in ("input_transformer", "ast_transformer", "rebind_checks", "settrace"):
         messages = [c.message for c in by[name].cells]
         assert all(messages), (name, messages)

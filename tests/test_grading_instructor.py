@@ -18,7 +18,7 @@ from tests.conftest import ROOT
 from tests.grading_helpers import cell, html_text, needs_bwrap, solution, write_submission
 
 A = "ex01-mdp"
-pytestmark = pytest.mark.xdist_group("grading-cli")
+pytestmark = [pytest.mark.xdist_group("grading-cli"), pytest.mark.sandbox]
 
 
 @pytest.fixture

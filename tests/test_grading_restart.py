@@ -22,7 +22,7 @@ from tests.conftest import BIN, ROOT, tool_env
 from tests.grading_helpers import cell, release, solution, write_submission
 
 A = "ex01-mdp"
-pytestmark = pytest.mark.xdist_group("grading-cli")
+pytestmark = [pytest.mark.xdist_group("grading-cli"), pytest.mark.sandbox, pytest.mark.slow]
 
 
 def _batch(folder: Path) -> list[Path]:

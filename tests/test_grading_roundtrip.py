@@ -95,6 +95,8 @@ def test_sources_are_clean_and_graded(assignment: str) -> None:
     assert hidden_lines(nb), "every exercise has hidden tests"
 
 
+@pytest.mark.sandbox
+@pytest.mark.slow
 @pytest.mark.parametrize("assignment", ASSIGNMENTS)
 def test_round_trip(assignment: str, tmp_path) -> None:
     folder = tmp_path / "submissions"

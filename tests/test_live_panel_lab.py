@@ -7,9 +7,13 @@ from __future__ import annotations
 from pathlib import Path
 
 import nbformat
+import pytest
 
 from tools.chromium import keep_on_localhost
 from tools.jupyterlab import Lab, run_all_cells
+
+# JupyterLab starts and runs a notebook: 20-55 s (its `browser` marker comes with the fixture).
+pytestmark = pytest.mark.slow
 
 _CELLS = [
     "import matplotlib.pyplot as plt\n"

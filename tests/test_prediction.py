@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from rlcourse import prediction as P
+from rlcourse import random_walk_experiments as rw
 from rlcourse.envs.random_walk import RandomWalk
 from rlcourse.random_walk_engine import Walks, run_batched
 from rlcourse.rollout import Episode
@@ -17,7 +18,9 @@ ALPHAS = np.round(np.arange(0.1, 1.01, 0.1), 2)
 
 def walk_runs(n_runs: int, n_episodes: int, n_states: int, seed: int) -> list[list]:
     rng = np.random.default_rng(seed)
-    return [P.random_walk_episodes(n_episodes, n_states=n_states, seed=rng) for _ in range(n_runs)]
+    return [
+        rw.random_walk_episodes(n_episodes, n_states=n_states, seed=rng) for _ in range(n_runs)
+    ]
 
 
 def engine(method: str, runs: list[list], alphas: list[float], v0: np.ndarray, **kw) -> np.ndarray:
@@ -127,7 +130,7 @@ def test_example_6_4_batch_td_versus_batch_mc() -> None:
 
 
 def test_batch_td_equals_certainty_equivalence_on_random_walk_data() -> None:
-    episodes = P.random_walk_episodes(15, seed=3)
+    episodes = rw.random_walk_episodes(15, seed=3)
     v0 = np.full(7, 0.5)
     np.testing.assert_allclose(
         P.batch_td0(episodes, 7, initial_value=v0, tol=1e-13),
@@ -142,8 +145,8 @@ def test_figure_6_2_batch_td_beats_batch_mc() -> None:
     # Figure 6.2: under batch training TD(0) stays below constant-α MC, e.g. about 0.04 vs
     # 0.05-0.06 after 100 episodes. Measured with seed 0: 0.041 vs 0.053 (mean over
     # episodes 10..100: 0.060 vs 0.084).
-    td = P.batch_random_walk("td", n_runs=100, seed=0)
-    mc = P.batch_random_walk("mc", n_runs=100, seed=0)
+    td = rw.batch_random_walk("td", n_runs=100, seed=0)
+    mc = rw.batch_random_walk("mc", n_runs=100, seed=0)
     assert td.shape == mc.shape == (100,)
     assert td[9:].mean() < 0.8 * mc[9:].mean()
     assert 0.02 < td[-1] < 0.07 and td[-1] < mc[-1]
@@ -153,7 +156,7 @@ def test_figure_6_2_batch_td_beats_batch_mc() -> None:
 
 
 def test_random_walk_episodes() -> None:
-    episodes = P.random_walk_episodes(200, seed=0)
+    episodes = rw.random_walk_episodes(200, seed=0)
     for states, rewards in episodes:
         assert states[0] == 3 and states[-1] in (0, 6)
         assert np.all(np.abs(np.diff(states)) == 1)
@@ -168,8 +171,8 @@ def test_example_6_2_td_beats_mc() -> None:
     # 100 runs. TD(0) at its best α (0.05) ends below MC at its best α after 100 episodes.
     # Measured (seed 0): TD α=.05/.1/.15 -> 0.039, 0.057, 0.070; MC α=.01..04 -> 0.096,
     # 0.079, 0.089, 0.101 (the book's figure: TD ≈ 0.05, MC ≈ 0.1).
-    td = P.random_walk_rms_curves("td", [0.05, 0.1, 0.15], seed=0)
-    mc = P.random_walk_rms_curves("mc", [0.01, 0.02, 0.03, 0.04], seed=0)
+    td = rw.random_walk_rms_curves("td", [0.05, 0.1, 0.15], seed=0)
+    mc = rw.random_walk_rms_curves("mc", [0.01, 0.02, 0.03, 0.04], seed=0)
     assert td.shape == (3, 101) and mc.shape == (4, 101)
     initial = np.sqrt(np.mean((0.5 - np.arange(1, 6) / 6) ** 2))
     np.testing.assert_allclose(td[:, 0], initial)
@@ -182,7 +185,7 @@ def test_example_6_2_td_beats_mc() -> None:
 
 def test_example_6_2_left_panel_values_approach_truth() -> None:
     # Example 6.2 (left): after 100 episodes with α = 0.1, TD(0) values are close to 1/6..5/6.
-    episodes = P.random_walk_episodes(100, seed=1)
+    episodes = rw.random_walk_episodes(100, seed=1)
     v0 = np.array([0, 0.5, 0.5, 0.5, 0.5, 0.5, 0])
     V = P.td0_prediction(episodes, 7, alpha=0.1, initial_value=v0)
     assert P.rms_error(V, RandomWalk().true_values(), np.arange(1, 6)) < 0.12
@@ -200,7 +203,7 @@ def test_rms_error() -> None:
 
 
 def test_n_step_td_limits() -> None:
-    episodes = P.random_walk_episodes(30, n_states=19, seed=2)
+    episodes = rw.random_walk_episodes(30, n_states=19, seed=2)
     kw = dict(alpha=0.2, gamma=0.9, initial_value=0.1)
     # n = 1 is TD(0); n longer than every episode is constant-α every-visit MC (§7.1).
     np.testing.assert_allclose(
@@ -247,7 +250,7 @@ def test_figure_7_2_intermediate_n_is_best() -> None:
     # Measured (seed 0): best n = 4 at α = 0.4, 0.264; best per n (1, 2, 4, 8, 16):
     # 0.347, 0.280, 0.264, 0.279, 0.321.
     ns = [1, 2, 4, 8, 16]
-    errors = P.n_step_experiment(ns, ALPHAS, n_runs=100, seed=0)
+    errors = rw.n_step_experiment(ns, ALPHAS, n_runs=100, seed=0)
     assert errors.shape == (5, 10)
     best_n, best_alpha = np.unravel_index(np.argmin(errors), errors.shape)
     assert ns[best_n] in (2, 4, 8)
@@ -295,7 +298,7 @@ def test_lambda_return_is_weighted_average_of_n_step_returns() -> None:
 
 
 def test_offline_lambda_return_limits() -> None:
-    episodes = P.random_walk_episodes(20, n_states=19, seed=4)
+    episodes = rw.random_walk_episodes(20, n_states=19, seed=4)
     kw = dict(alpha=0.1, gamma=1.0, initial_value=0.0)
     # λ = 1 is constant-α every-visit MC.
     np.testing.assert_allclose(
@@ -330,7 +333,7 @@ def test_trace_updates() -> None:
 
 @pytest.mark.parametrize("trace", ["accumulating", "replacing", "dutch"])
 def test_td_lambda_with_lambda_zero_is_td0(trace: str) -> None:
-    episodes = P.random_walk_episodes(20, seed=5)
+    episodes = rw.random_walk_episodes(20, seed=5)
     kw = dict(alpha=0.3, gamma=0.9, initial_value=0.5)
     np.testing.assert_allclose(
         P.td_lambda(episodes, 7, lam=0.0, trace=trace, **kw),
@@ -355,14 +358,14 @@ def test_td_lambda_by_hand() -> None:
 
 def test_true_online_matches_small_step_offline_lambda_return() -> None:
     # For small α the online methods approach the offline λ-return algorithm (§12.2, §12.5).
-    episodes = P.random_walk_episodes(5, n_states=19, seed=6)
+    episodes = rw.random_walk_episodes(5, n_states=19, seed=6)
     kw = dict(lam=0.8, alpha=0.01)
     offline = P.offline_lambda_return(episodes, 21, **kw)
     for online in (P.true_online_td_lambda(episodes, 21, **kw), P.td_lambda(episodes, 21, **kw)):
         assert np.max(np.abs(online - offline)) < 0.1 * np.max(np.abs(offline))
 
 
-@pytest.mark.parametrize("method", P.LAMBDA_METHODS)
+@pytest.mark.parametrize("method", rw.LAMBDA_METHODS)
 def test_vectorised_lambda_engine_matches_reference(method: str) -> None:
     runs = walk_runs(3, 5, 7, seed=11)
     runs[2][1] = (runs[2][1][0][:3], runs[2][1][1][:2], False)  # a truncated episode
@@ -381,7 +384,7 @@ def test_vectorised_lambda_engine_matches_reference(method: str) -> None:
             np.testing.assert_allclose(V[r, i], ref, atol=1e-12)
 
 
-@pytest.mark.parametrize("method", P.LAMBDA_METHODS)
+@pytest.mark.parametrize("method", rw.LAMBDA_METHODS)
 def test_vectorised_engine_runs_every_lambda_at_once(method: str) -> None:
     # An array of λ adds an axis and changes no number: each λ as if run alone.
     runs = walk_runs(4, 3, 7, seed=12)
@@ -403,7 +406,7 @@ def test_figure_12_3_offline_lambda_return() -> None:
     # book's best λ is around 0.8-0.9 with error ≈ 0.25-0.27. Measured (seed 0): best λ = 0.8
     # at α = 0.4 with 0.263; λ = 0 (0.366) and λ = 1 (0.561) are clearly worse.
     lams = [0.0, 0.4, 0.8, 0.9, 0.95, 1.0]
-    errors = P.lambda_experiment(lams, ALPHAS, n_runs=100, seed=0)
+    errors = rw.lambda_experiment(lams, ALPHAS, n_runs=100, seed=0)
     assert errors.shape == (6, 10)
     best_lam, _ = np.unravel_index(np.argmin(errors), errors.shape)
     assert lams[best_lam] in (0.8, 0.9)
@@ -415,24 +418,26 @@ def test_figure_12_6_accumulating_traces_diverge_at_large_alpha() -> None:
     # Figure 12.6: TD(λ) with accumulating traces does about as well as the λ-return at its
     # best (measured: λ = 0.8, α = 0.3, 0.264) but blows up for large α with λ near 1 — it
     # reports nan or huge errors without warnings.
-    errors = P.lambda_experiment([0.8, 0.99], [0.3, 1.0], method="accumulating", n_runs=50, seed=0)
+    errors = rw.lambda_experiment(
+        [0.8, 0.99], [0.3, 1.0], method="accumulating", n_runs=50, seed=0
+    )
     assert 0.22 < errors[0, 0] < 0.3
     assert not errors[1, 1] < 1.0  # nan or > 1
     with pytest.raises(ValueError, match="unknown method"):
-        P.lambda_experiment([0.5], [0.1], method="nope")
+        rw.lambda_experiment([0.5], [0.1], method="nope")
 
 
 def test_prediction_algorithms_import_no_environment() -> None:
-    # The algorithms learn from episodes; only the experiment engine knows the random walk.
+    # The algorithms learn from episodes; only the experiments and their engine know the
+    # random walk (and they import the algorithms, not the other way round).
     import ast
     from pathlib import Path
 
     package = Path(P.__file__).parent
     for path in sorted(package.glob("*.py")):
-        if path.name == "__init__.py":  # re-exports the experiments for old callers
-            continue
         tree = ast.parse(path.read_text())
         modules = [n.module or "" for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)]
         modules += [a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names]
-        bad = [m for m in modules if m.startswith(("rlcourse.envs", "gymnasium"))]
+        knows_the_walk = ("rlcourse.envs", "gymnasium", "rlcourse.random_walk_")
+        bad = [m for m in modules if m.startswith(knows_the_walk)]
         assert not bad, f"{path.name} imports {bad}"

@@ -38,11 +38,16 @@ def test_shaped_q_star_is_q_star_minus_phi(frozen_lake, seed) -> None:
     q, q_shaped = _q_star(frozen_lake), _q_star(shaped)
     live = ~frozen_lake.terminal
     np.testing.assert_allclose(q_shaped[live], (q - phi[:, None])[live], atol=1e-8)
-    # Same optimal actions (up to ties) in every non-terminal state.
-    best = q == q.max(axis=1, keepdims=True)
+    # Same optimal actions (up to ties) in every non-terminal state, ...
+    best = np.isclose(q, q.max(axis=1, keepdims=True), atol=1e-9)
     best_shaped = np.isclose(q_shaped, q_shaped.max(axis=1, keepdims=True), atol=1e-9)
-    assert (best_shaped[live] == np.isclose(q, q.max(axis=1, keepdims=True))[live]).all()
-    assert best[live].any(axis=1).all()
+    np.testing.assert_array_equal(best_shaped[live], best[live])
+    # ... which says something: in some states one action alone is best ...
+    assert (best[live].sum(axis=1) == 1).any()
+    # ... and the shaped task's greedy policy is optimal in the original task.
+    greedy = q_shaped.argmax(axis=1)
+    states = np.flatnonzero(live)
+    np.testing.assert_allclose(q[states, greedy[states]], q.max(axis=1)[states], atol=1e-9)
 
 
 def test_deterministic_storage_is_kept() -> None:

@@ -31,13 +31,8 @@ from rlcourse.envs.gridworld import GridWorld
 from rlcourse.experiments.mdp import discount_weights, effective_horizon
 from rlcourse.mdp import TabularMDP
 from rlcourse.planning import solve_linear, uniform_policy
-from rlcourse.prediction import (
-    lambda_experiment,
-    mc_prediction,
-    random_walk_episodes,
-    td0_prediction,
-    td_lambda,
-)
+from rlcourse.prediction import mc_prediction, td0_prediction, td_lambda
+from rlcourse.random_walk_experiments import lambda_experiment, random_walk_episodes
 from rlcourse.rollout import Episode, returns_to_go, run_episode
 from rlcourse.utils import SeedLike, as_generator
 
@@ -64,8 +59,8 @@ LAMBDA_ALPHAS: np.ndarray = np.array(
     [0.0, 0.01, 0.02, 0.03, 0.04, 0.05, 0.075, 0.1, 0.15, 0.2, 0.25, 0.3, 0.35, 0.4, 0.5, 0.6,
      0.7, 0.8, 0.9, 1.0]
 )  # fmt: skip
-#: The three panels of the λ slider: method name of :func:`rlcourse.prediction.lambda_experiment`
-#: and its title.
+#: The three panels of the λ slider: method name of
+#: :func:`rlcourse.random_walk_experiments.lambda_experiment` and its title.
 LAMBDA_PANELS: tuple[tuple[str, str], ...] = (
     ("offline_lambda_return", "offline λ-return (Fig. 12.3)"),
     ("accumulating", "TD(λ), accumulating traces (Fig. 12.6)"),
@@ -162,7 +157,7 @@ class LambdaStudy:
 def lambda_study(n_runs: int = 100, seed: int = 0) -> LambdaStudy:
     r"""Errors of the λ methods on the 19-state walk for every λ in :data:`LAMBDAS`.
 
-    Calls :func:`rlcourse.prediction.lambda_experiment` for each method of
+    Calls :func:`rlcourse.random_walk_experiments.lambda_experiment` for each method of
     :data:`LAMBDA_PANELS` with the step sizes :data:`LAMBDA_ALPHAS` (Sutton & Barto (2018),
     Figures 12.3 and 12.6: the RMS error over the 19 states, averaged over the first 10
     episodes and over ``n_runs`` runs). Every method, λ and α sees the same episodes. Cached:

@@ -123,7 +123,7 @@ def cliff_figure(
     ``smooth`` episodes; Sutton & Barto, Example 6.6). Middle, the greedy paths learned by each
     run. Right, the mean online return over the second half of the episodes for every ε of
     :data:`rlcourse.experiments.control.CLIFF_EPSILONS`, the chosen one marked: the gap between
-    the methods. The figure carries an update hook (:data:`rlcourse.widgets.UPDATE_HOOK`) that
+    the methods. The figure carries an update hook (:data:`rlcourse.slider_parts.UPDATE_HOOK`) that
     redraws it in place for another ε, with the same axes limits for every ε.
 
     Parameters

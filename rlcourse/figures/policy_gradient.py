@@ -226,7 +226,7 @@ def gamma_figure(gamma: float, data: dict[float, list[pg.History]]) -> Figure:
 
     Every discount of ``data`` is drawn, the chosen one in colour over the others in grey, so
     the axes are the same for every ``gamma``; the γ slider redraws the figure in place
-    through its update hook (:data:`rlcourse.widgets.UPDATE_HOOK`).
+    through its update hook (:data:`rlcourse.slider_parts.UPDATE_HOOK`).
     """
     fig, (ax_w, ax) = plt.subplots(1, 2, figsize=(10, 3.4), layout="constrained")
     t = np.arange(500)

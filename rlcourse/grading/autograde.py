@@ -36,6 +36,7 @@ from nbgrader.preprocessors import LimitOutput
 from nbgrader.utils import determine_grade
 from traitlets.config import Config
 
+from rlcourse.grading.evidence import STOP_GRACE
 from rlcourse.grading.feedback import write_feedback, write_plain_feedback
 from rlcourse.grading.notebooks import (
     grade_id,
@@ -65,7 +66,7 @@ from rlcourse.grading.sandbox import (
     TrustedKernelManager,
     prepare_scratch,
 )
-from rlcourse.grading.selfcheck import cell_error, error_message
+from rlcourse.grading.selfcheck import TIMEOUT_NAMES, cell_error, error_message
 
 
 @dataclass(frozen=True)
@@ -412,6 +413,10 @@ def execute(
     executor.cpu_at_start = POOL.cpu_at_start
     executor.allow_errors = True
     executor.interrupt_on_timeout = True
+    # After a cell's limit the trusted kernel is interrupted and gives the student's code
+    # STOP_GRACE to stop; nbclient must wait longer than that for the cell to end, or it
+    # stops the whole notebook (nbgrader's 4 s did, for code stopping a little late).
+    executor.iopub_timeout = int(STOP_GRACE) + 5
     executor.log.setLevel("CRITICAL")
     resources = {"metadata": {"path": str(trusted_dir / "work")}, "nbgrader": {}}
     stopped = ""
@@ -483,7 +488,12 @@ def score(
         meta = cell.metadata.get("nbgrader", {})
         if meta.get("solution") and not is_test_cell(cell):
             err = cell_error(cell)
-            if err:
+            if err.split(":")[0] in TIMEOUT_NAMES:  # as a test cell's time-out is named
+                notes.append(
+                    f"answer cell {meta['grade_id']!r} timed out after at most "
+                    f"{job.cell_timeout} s"
+                )
+            elif err:
                 notes.append(f"answer cell {meta['grade_id']!r} raised {err.splitlines()[0]}")
         if not is_test_cell(cell):
             continue

@@ -37,6 +37,7 @@ import re
 import secrets
 import socket
 import sys
+import time
 import types
 import warnings
 from collections.abc import Callable
@@ -47,9 +48,14 @@ import numpy as np
 
 from rlcourse.grading.wire import _LEN, Codec, EvidenceError, pack, unpack
 
-#: How long an interrupted call may take to stop before its kernel counts as hung (on the
-#: clock: generous, since a loaded machine delays every process).
-STOP_GRACE = 15.0
+#: How long an interrupted call or cell may take to stop, in all, before the student's code
+#: counts as not stopping and its kernel as lost (on the clock). Code that ignores the
+#: interrupt costs it on top of the cell's limit, so it is short; an interrupted loop stops
+#: in milliseconds even on a loaded machine, and nbclient gave an interrupted cell only 4 s
+#: before it stopped the whole notebook (the grader now waits longer than this grace).
+STOP_GRACE = 5.0
+#: How long the student's kernel may take to go idle once its serve loop is told to stop.
+IDLE_GRACE = 15.0
 #: How long the student's kernel may miss its heartbeat before it counts as dead: long, since
 #: on a machine loaded several times over a heartbeat can go unanswered for seconds, and a
 #: live kernel taken for dead costs a student every later test (a dead one costs only time).
@@ -112,6 +118,11 @@ class Endpoint:
         self.counter = 0
         self.on_interrupt: Callable[[], None] | None = None
         self.gone = ""
+        #: Set when this kernel is interrupted during a call: by then the other side's code
+        #: must have stopped (one deadline for every nested call, so nesting adds no grace).
+        self.stop_by: float | None = None
+        self._depth = 0
+        self._interrupted_here = False
 
     # -- sending ---------------------------------------------------------------------------
     def request(self, op: str, **payload: Any) -> Any:
@@ -121,7 +132,17 @@ class Endpoint:
         rid = self.counter
         header, buffers, refs = self.codec.encode(payload)
         _send(self.sock, pack({"op": op, "id": rid, "body": header}, buffers))
-        reply = self._wait(rid)
+        self._depth += 1
+        try:
+            reply = self._wait(rid)
+        finally:
+            self._depth -= 1
+            if not self._depth and self.stop_by is not None:
+                self.stop_by = None
+                try:
+                    self.sock.settimeout(None)
+                except OSError:  # a socket already closed
+                    pass
         if reply.get("out"):
             sys.stdout.write(str(reply["out"]))
         if reply.get("warns") and self.codec.side == "trusted":
@@ -133,30 +154,51 @@ class Endpoint:
         return value
 
     def _wait(self, rid: int) -> dict:
-        interrupted = False
+        """The reply to request ``rid``, answering the other side's requests meanwhile.
+
+        Once this kernel is interrupted, the other side's code is interrupted too and has
+        :data:`STOP_GRACE` seconds in all to stop: callbacks it makes meanwhile do not extend
+        that, and whatever it then replies, the interrupt ends the call here (code that caught
+        the ``KeyboardInterrupt`` and returned must not let the interrupted test run on).
+        """
         while True:
             try:
+                if self.stop_by is not None:
+                    left = self.stop_by - time.monotonic()
+                    if left <= 0:
+                        raise TimeoutError("no reply within the grace")
+                    self.sock.settimeout(left)
                 msg = self._receive()
+                if msg.get("op") not in ("ok", "err"):
+                    self.answer(msg)
+                    if self._interrupted_here:
+                        # The interrupt came while this side ran a callback: the other side got
+                        # it as the callback's error, and its code may swallow that.
+                        self._interrupted_here = False
+                        if self.stop_by is None and self.on_interrupt is not None:
+                            self._interrupt()
+                    continue
             except KeyboardInterrupt:
-                if interrupted or self.on_interrupt is None:
+                if self.stop_by is not None or self.on_interrupt is None:
                     raise
-                interrupted = True
-                self.on_interrupt()  # ask the other kernel to stop, then wait a little
-                self.sock.settimeout(STOP_GRACE)
+                self._interrupt()
                 continue
             except (TimeoutError, OSError, StudentKernelGone, EvidenceError) as err:
+                interrupted = self.stop_by is not None
                 self.gone = DID_NOT_STOP if interrupted else f"{KERNEL_DIED} ({err})"
                 lost = KeyboardInterrupt() if interrupted else StudentKernelGone(self.gone)
                 raise lost from None
-            if msg.get("op") in ("ok", "err"):
-                if msg.get("id") != rid:
-                    raise EvidenceError("a reply to no request")
-                if interrupted:
-                    self.sock.settimeout(None)
-                    if msg.get("op") == "err" and msg.get("ename") == "KeyboardInterrupt":
-                        raise KeyboardInterrupt
-                return msg
-            self.answer(msg)
+            if msg.get("id") != rid:
+                raise EvidenceError("a reply to no request")
+            if self.stop_by is not None:
+                raise KeyboardInterrupt
+            return msg
+
+    def _interrupt(self) -> None:
+        """Ask the other kernel to stop; from now its code has :data:`STOP_GRACE` to do so."""
+        self.stop_by = time.monotonic() + STOP_GRACE
+        assert self.on_interrupt is not None
+        self.on_interrupt()
 
     def _receive(self) -> dict:
         header, buffers = unpack(_recv(self.sock))
@@ -218,6 +260,8 @@ class Endpoint:
                 reply["warns"] = [[w.category.__name__, str(w.message)[:500]] for w in caught[:20]]
         except BaseException as err:  # noqa: BLE001 -- every failure of the call is the answer
             reply, out_buffers = _error_reply(rid, err), []
+            if isinstance(err, KeyboardInterrupt):
+                self._interrupted_here = True
             if isinstance(err, EvidenceError | StudentKernelGone):
                 reply["ename"] = "EvidenceError"
         if capture is not None and capture.getvalue():
@@ -526,12 +570,16 @@ class StudentObject:
 
 
 class Missing:
-    """A name the solution defines that the student's notebook does not."""
+    """A name the solution defines that the student's notebook does not, or, with ``lost``
+    (the reason), one that cannot be looked up because the student's kernel is lost."""
 
-    def __init__(self, name: str) -> None:
+    def __init__(self, name: str, lost: str = "") -> None:
         self.name = name
+        self.lost = lost
 
     def _fail(self, *args: Any, **kwargs: Any) -> Any:
+        if self.lost:
+            raise StudentKernelGone(self.lost)
         raise NameError(f"name {self.name!r} is not defined (the exercise asks for it)")
 
     __call__ = _fail
@@ -587,21 +635,37 @@ class StudentKernel:
         """Run cell ``index`` in the student's kernel; show its outputs here; then bind the
         names of ``bind`` in this kernel to what the student's kernel now holds."""
         self.stop()
-        self._execute(self.cells[index], show=True)
+        try:
+            self._execute(self.cells[index], show=True)
+        except (StudentKernelGone, KeyboardInterrupt):
+            if self.gone:
+                # A test of a name not found so far would say "not defined", though the
+                # student's cells may define it: say that the kernel is lost instead.
+                self._lost(list(bind), self.gone)
+            raise
         if bind:
             self.bind(list(bind))
+
+    def _lost(self, names: list[str], reason: str) -> None:
+        from IPython import get_ipython
+
+        ns = get_ipython().user_ns
+        for name in names:
+            if isinstance(ns.get(name), Missing):
+                ns[name] = Missing(name, reason)
 
     def bind(self, names: list[str]) -> None:
         from IPython import get_ipython
 
         ns = get_ipython().user_ns
         for name in names:
+            lost = ""
             try:
                 found = self.call("lookup", name=name)
-            except StudentKernelGone:
-                found = {"missing": True}
+            except StudentKernelGone as err:
+                found, lost = {"missing": True}, str(err)
             if not isinstance(found, dict) or found.get("missing"):
-                ns[name] = Missing(name)
+                ns[name] = Missing(name, lost)
             elif found.get("callable"):
                 ns[name] = StudentObject(self._endpoint, name, name)
             else:
@@ -652,41 +716,36 @@ class StudentKernel:
     def _execute(self, code: str, *, show: bool) -> None:
         if self.gone:
             raise StudentKernelGone(self.gone)
-        from IPython.display import publish_display_data
-
         msg_id = self.client.execute(code, silent=not show, store_history=False)
-        error, interrupted = None, False
+        error, stop_by = None, None  # stop_by: once interrupted, the cell has STOP_GRACE in all
         while True:
+            if stop_by is not None and time.monotonic() >= stop_by:
+                self.gone = DID_NOT_STOP  # however much it printed meanwhile
+                raise KeyboardInterrupt
             try:
-                msg = self.client.get_iopub_msg(timeout=1 if not interrupted else STOP_GRACE)
+                wait = 1.0 if stop_by is None else stop_by - time.monotonic()
+                try:
+                    msg = self.client.get_iopub_msg(timeout=max(wait, 0.01))
+                except Exception:  # queue.Empty: is the kernel still there?
+                    dead = "" if stop_by is not None else self._dead()
+                    if dead:
+                        self.gone = f"{KERNEL_DIED} ({dead})"
+                        raise StudentKernelGone(self.gone) from None
+                    continue
+                # Showing the output is inside: a cell that prints without end keeps this
+                # kernel mostly here, and an interrupt taken here must stop the cell too.
+                if msg.get("parent_header", {}).get("msg_id") != msg_id:
+                    continue
+                if self._show(msg, show):
+                    break
+                if show and msg["msg_type"] == "error":
+                    error = msg["content"]
             except KeyboardInterrupt:
-                if interrupted:
+                if stop_by is not None:
                     raise
-                interrupted = True
+                stop_by = time.monotonic() + STOP_GRACE
                 self._interrupt()
-                continue
-            except Exception:  # queue.Empty: is the kernel still there?
-                dead = "" if interrupted else self._dead()
-                if interrupted or dead:
-                    self.gone = f"{KERNEL_DIED} ({dead})" if not interrupted else DID_NOT_STOP
-                    lost = KeyboardInterrupt() if interrupted else StudentKernelGone(self.gone)
-                    raise lost from None
-                continue
-            if msg.get("parent_header", {}).get("msg_id") != msg_id:
-                continue
-            kind, content = msg["msg_type"], msg["content"]
-            if kind == "status" and content.get("execution_state") == "idle":
-                break
-            if not show:
-                continue
-            if kind == "stream":
-                stream = sys.stderr if content.get("name") == "stderr" else sys.stdout
-                stream.write(str(content.get("text", "")))
-            elif kind in ("display_data", "execute_result"):
-                publish_display_data(content.get("data", {}), content.get("metadata", {}))
-            elif kind == "error":
-                error = content
-        if interrupted:
+        if stop_by is not None:
             raise KeyboardInterrupt
         if error is not None:
             tb = ANSI_RE.sub("", "\n".join(error.get("traceback", [])))
@@ -694,6 +753,24 @@ class StudentKernel:
             if error.get("ename") not in ("NotImplementedError",) or error.get("evalue"):
                 err.args = (f"{error.get('evalue', '')}\n\n{tb[-2500:]}".strip(),)
             raise err
+
+    @staticmethod
+    def _show(msg: dict, show: bool) -> bool:
+        """Show here (if ``show``) what one message of the cell carries; True when it says
+        the cell has ended."""
+        from IPython.display import publish_display_data
+
+        kind, content = msg["msg_type"], msg["content"]
+        if kind == "status" and content.get("execution_state") == "idle":
+            return True
+        if not show:
+            return False
+        if kind == "stream":
+            stream = sys.stderr if content.get("name") == "stderr" else sys.stdout
+            stream.write(str(content.get("text", "")))
+        elif kind in ("display_data", "execute_result"):
+            publish_display_data(content.get("data", {}), content.get("metadata", {}))
+        return False
 
     # -- the serve loop ----------------------------------------------------------------
     def _endpoint(self) -> Endpoint:
@@ -779,7 +856,11 @@ class StudentKernel:
         if self.endpoint is None:
             return
         endpoint, self.endpoint = self.endpoint, None
-        if not endpoint.gone:
+        if endpoint.gone:
+            # Its serve loop still runs the code that did not stop (or the kernel died):
+            # waiting for it to go idle would only pay the grace a second time.
+            self.gone = endpoint.gone
+        else:
             try:
                 endpoint.request("stop")
             except (StudentKernelGone, EvidenceError, OSError):
@@ -790,7 +871,7 @@ class StudentKernel:
             return
         try:
             while True:
-                msg = self.client.get_iopub_msg(timeout=STOP_GRACE)
+                msg = self.client.get_iopub_msg(timeout=IDLE_GRACE)
                 if (
                     msg.get("parent_header", {}).get("msg_id") == serving
                     and msg["msg_type"] == "status"

@@ -15,13 +15,13 @@
 
 from __future__ import annotations
 
-import asyncio
 import os
 import re
 import time
 from pathlib import Path
 from typing import Any
 
+from jupyter_core.utils import ensure_async
 from nbconvert.exporters.exporter import ResourcesDict
 from nbformat.notebooknode import NotebookNode
 from nbformat.v4 import new_markdown_cell
@@ -104,17 +104,35 @@ class BoundedExecute(Execute):
 
     async def _async_handle_timeout(self, timeout: int, cell: NotebookNode | None = None) -> Any:
         """nbclient's hook for a cell with no reply after ``timeout`` s on the clock: while the
-        cell has had less than its limit of time of its own, let it run on."""
+        cell has had less than its limit of time of its own, let it run on; then interrupt it.
+
+        The time given back is waited for here, for as long as the cell still has (or until
+        its reply arrives), and not by returning to nbclient: nbclient would wait a whole
+        ``timeout`` again before asking, so a cell whose kernels had waited even a few ms for
+        a CPU (nearly every cell that runs to its limit) cost twice its limit.
+        """
         if cell is not None and self._cell is not None:
             start, waited, limit = self._cell
-            elapsed = time.monotonic() - start
-            own = elapsed - (self._queue_wait() - waited)
-            if own < limit and elapsed < self.max_stretch * limit:
-                # nbclient waits up to `timeout` more before asking again; the pause only
-                # keeps a late stray message from making that a busy loop.
-                await asyncio.sleep(0.5)
-                return None
+            while True:
+                elapsed = time.monotonic() - start
+                own = elapsed - (self._queue_wait() - waited)
+                if own >= limit or elapsed >= self.max_stretch * limit:
+                    break
+                rest = min(limit - own, self.max_stretch * limit - elapsed)
+                # Checked at least every second: nbclient stopped watching the kernel's
+                # heartbeat when its wait ran out, and a dead kernel must not be waited for.
+                if await self._reply_ready(min(max(rest, 0.05), 1.0)):
+                    return None  # nbclient reads it (a stray message brings it back here)
+                await self._async_check_alive()
         return await super()._async_handle_timeout(timeout, cell)
+
+    async def _reply_ready(self, seconds: float) -> bool:
+        """Wait up to ``seconds`` for a message on the shell channel without reading it (the
+        way nbclient's own wait polls the socket); True when one is there."""
+        assert self.kc is not None
+        channel = self.kc.shell_channel
+        events = await ensure_async(channel.socket.poll(timeout=int(seconds * 1000)))
+        return bool(events)
 
     def _queue_wait(self) -> float:
         """Seconds the kernel's main thread has waited for a CPU (0.0 where unknown)."""

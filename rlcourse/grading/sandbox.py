@@ -279,10 +279,11 @@ async def wait_ready(client: Any, timeout: float | None = 60.0, alive: Any = Non
 
     jupyter_client's own ``wait_for_ready`` ends by reading IOPub until nothing has come for
     0.2 s: a fifth of a second per kernel in which a grading core stands idle. This stops at
-    the ``idle`` that follows the kernel's reply (IOPub is ordered, so that ``idle`` also
-    proves the subscription is live). A reply to any request sent so far counts: a kernel slow
-    to give its first reply would otherwise keep every later reply one request behind, and
-    the wait would never end (a loaded machine did that to the first submission of a batch).
+    the ``idle`` that follows the kernel's answer to the last request sent (IOPub is ordered,
+    so none of ours is left on it, and that ``idle`` proves the subscription is live). A reply
+    to any request sent so far counts as the kernel's answer: a kernel slow to give its first
+    reply would otherwise keep every later reply one request behind, and the wait would never
+    end (a loaded machine did that to the first submission of a batch).
 
     ``client`` may be asynchronous or blocking (then nothing here suspends; see
     :func:`run_now`). ``alive``, when given, is asked after each unanswered request, so a
@@ -293,7 +294,8 @@ async def wait_ready(client: Any, timeout: float | None = 60.0, alive: Any = Non
     deadline = time.monotonic() + (float("inf") if timeout is None else timeout)
     sent: set[str] = set()
     while time.monotonic() < deadline:
-        sent.add(client.kernel_info())
+        last = client.kernel_info()
+        sent.add(last)
         try:
             reply = await ensure_async(client.get_shell_msg(timeout=1))
         except Empty:
@@ -302,8 +304,8 @@ async def wait_ready(client: Any, timeout: float | None = 60.0, alive: Any = Non
             continue
         if reply.get("parent_header", {}).get("msg_id") not in sent:
             continue
-        try:
-            while not _idle_after(await ensure_async(client.get_iopub_msg(timeout=0.2)), sent):
+        try:  # to the idle of the last request: IOPub is then drained of all of ours
+            while not _idle_after(await ensure_async(client.get_iopub_msg(timeout=0.2)), {last}):
                 pass
         except Empty:  # IOPub not connected yet: ask again
             continue

@@ -12,8 +12,8 @@ chapters 5, 6, 7 and 12. One module per family:
 * :mod:`~rlcourse.prediction.traces`: λ-returns, traces, TD(λ), true online TD(λ) (§12.1–§12.5).
 
 None of them knows an environment. The random-walk experiments of the chapter (Example 6.2,
-Figures 6.2, 7.2, 12.3, 12.6, 12.8) live in :mod:`rlcourse.random_walk_experiments`; their
-names are re-exported here so that ``rlcourse.prediction.lambda_experiment`` keeps working.
+Figures 6.2, 7.2, 12.3, 12.6, 12.8) live in :mod:`rlcourse.random_walk_experiments`, which
+imports this package (never the other way round).
 """
 
 from rlcourse.prediction.batch import (
@@ -35,36 +35,22 @@ from rlcourse.prediction.traces import (
     td_lambda,
     true_online_td_lambda,
 )
-from rlcourse.random_walk_experiments import (
-    LAMBDA_METHODS,
-    batch_random_walk,
-    lambda_experiment,
-    n_step_experiment,
-    random_walk_episodes,
-    random_walk_rms_curves,
-)
 from rlcourse.rollout import returns_to_go
 
 __all__ = [
     "EXAMPLE_6_4_STATE_NAMES",
-    "LAMBDA_METHODS",
     "accumulating_trace_update",
     "batch_mc",
-    "batch_random_walk",
     "batch_td0",
     "certainty_equivalence",
     "dutch_trace_update",
     "every_visit_returns",
     "example_6_4_episodes",
     "first_visit_returns",
-    "lambda_experiment",
     "lambda_returns",
     "mc_prediction",
-    "n_step_experiment",
     "n_step_td",
     "offline_lambda_return",
-    "random_walk_episodes",
-    "random_walk_rms_curves",
     "replacing_trace_update",
     "returns_to_go",
     "rms_error",
