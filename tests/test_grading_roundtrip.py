@@ -148,7 +148,7 @@ def test_round_trip(assignment: str, tmp_path) -> None:
     with (out / "grades.csv").open() as handle:
         rows = list(csv.DictReader(handle))
     assert [r["student"] for r in rows] == sorted(by)
-    assert set(rows[0]) == {"student", "assignment", "score", "max_score"}
+    assert set(rows[0]) == {"student", "assignment", "score", "max_score", "note"}
 
     secret = hidden_lines(solution(assignment))
     for r in results:
