@@ -114,9 +114,17 @@ def main(n: int = 100, *, nbgrader: bool = True, serial: bool = True) -> dict:
         _run([*grade, "--out", str(gn)], result, "rlcourse_default_jobs", gn)
         _run([*grade, "--out", str(gn)], result, "rlcourse_rerun_nothing_to_do", gn)
         with (gn / "grades.csv").open(newline="") as handle:
-            result["full_marks"] = sum(
-                r["score"] == r["max_score"] for r in csv.DictReader(handle)
-            )
+            rows = list(csv.DictReader(handle))
+        result["full_marks"] = sum(r["score"] == r["max_score"] for r in rows)
+        # Every submission is the solution: one short of full marks is the grader's fault.
+        result["not_full"] = []
+        for r in rows:
+            if r["score"] != r["max_score"]:
+                graded = json.loads((gn / "results" / A / f"{r['student']}.json").read_text())
+                lost = [c for c in graded["cells"] if c["score"] < c["max_score"]]
+                result["not_full"].append(
+                    {"student": r["student"], "notes": graded["notes"], "lost": lost}
+                )
         same = serial and (g1 / "grades.csv").read_bytes() == (gn / "grades.csv").read_bytes()
         result["csv_identical"] = same if serial else None
         result["csv_differences"] = [] if same or not serial else _differences(g1, gn)
@@ -194,3 +202,5 @@ if __name__ == "__main__":
     )
     for diff in res["csv_differences"]:
         print(f"  differs: {diff}")
+    for lost in res.get("not_full", []):
+        print(f"  not full marks: {lost}")
