@@ -433,12 +433,13 @@ def execute(
         shutil.rmtree(student_dir, ignore_errors=True)
         cells_file.unlink(missing_ok=True)
     nb, reason = join(trusted_nb, originals)
-    reused = POOL.uses > 1
     if stopped or reason or _cut_short(nb):
         POOL.retire()  # a kernel interrupted mid-cell is not reused
-    if reason and reused and not retried:
-        # The grader's own first cell failed in a kernel an earlier notebook used: that is the
-        # grader's fault, not the student's; grade again with a fresh trusted kernel.
+    if reason and not retried:
+        # The grader's own first cell failed: no student code had run yet (it connects to a
+        # student's kernel that has run nothing), so it is the grader's fault, never the
+        # student's. A batch's first submission lost every point so, once in a few hundred on
+        # a loaded machine: grade again, with fresh kernels, once.
         return execute(
             original,
             scratch=scratch,
