@@ -279,3 +279,60 @@ def test_manual_scores_and_comments_reach_every_output_and_survive_a_regrade(
     assert rc == 0 and "[1/1] s1" in err, err
     assert {r["student"]: r["score"] for r in _csv(out / "grades.csv")} == {"s1": "8", "s2": "10"}
     assert "see me" in html_text(out / "feedback" / "s1" / A / f"{A}.html")
+
+
+def test_a_failed_first_cell_of_the_grader_is_graded_again(monkeypatch, tmp_path) -> None:
+    # The grader's first cell (its connection to the student's kernel) runs before any student
+    # code: when it fails (a loaded machine once made it time out), the student is graded again.
+    needs_bwrap()
+    import tempfile
+
+    from rlcourse.grading import autograde as ag
+    from rlcourse.grading.notebooks import read_notebook
+    from rlcourse.grading.own_work import own_work, redacted_package
+    from rlcourse.grading.sandbox import acquire_uid
+
+    made = []
+    real = ag.split
+
+    def failing_once(nb, names, **kw):  # noqa: ANN001, ANN202 -- split's own
+        trusted, student, originals = real(nb, names, **kw)
+        made.append(1)
+        if len(made) == 1:
+            trusted.cells[0].source = "raise TimeoutError('no answer')\n" + trusted.cells[0].source
+        return trusted, student, originals
+
+    monkeypatch.setattr(ag, "split", failing_once)
+    source = read_notebook(ROOT / "solutions" / A / f"{A}.ipynb")
+    path = write_submission(tmp_path, A, "s1", solution(A))
+    nb, _ = ag.prepare(
+        read_notebook(path), source, read_notebook(ROOT / "exercises" / A / f"{A}.ipynb")
+    )
+    job = ag.Job(
+        root=ROOT,
+        out=tmp_path,
+        assignment=A,
+        student="s1",
+        submitted=path,
+        source=path,
+        submitted_at="",
+        notes=(),
+        cell_timeout=30,
+        notebook_timeout=180,
+        isolated=True,
+        digest="",
+    )
+    try:
+        nb, replies, stopped, _ = ag.execute(
+            nb,
+            scratch=Path(tempfile.mkdtemp(dir="/tmp")),
+            uid=acquire_uid(),
+            job=job,
+            names=ag.answer_names(source) + ag.student_side_names(source),
+            package_copy=redacted_package(own_work(source)),
+        )
+    finally:
+        ag.POOL.retire()
+    cells, _ = ag.score(nb, replies, stopped, job)
+    assert len(made) == 2 and stopped == ""
+    assert sum(c.score for c in cells) == 10
