@@ -96,12 +96,16 @@ def _times(out: Path, student: str, grade_id: str) -> tuple[float, float]:
     return (given_up - start).total_seconds(), (idle - given_up).total_seconds()
 
 
+def _case(graded, student: str):  # noqa: ANN001, ANN202 -- the fixture's value
+    """The student's result, the grading folder, the variant and its description."""
+    by, out = graded
+    variant = student.rstrip("0123456789")
+    return by[student], out, variant, VARIANTS[variant]
+
+
 @pytest.mark.parametrize("student", STUDENTS)
 def test_a_loop_costs_its_limit_once(graded, student) -> None:
-    by, out = graded
-    result = by[student]
-    variant = student.rstrip("0123456789")
-    _, _, looping, checked_by = VARIANTS[variant]
+    result, out, variant, (_, _, looping, checked_by) = _case(graded, student)
     grace = STOP_GRACE if variant == "stubborn" else 0.0
     until, ending = _times(out, student, looping)
     # (the cell's start is the kernel's, a little after the grader started its clock)
@@ -116,10 +120,7 @@ def test_a_loop_costs_its_limit_once(graded, student) -> None:
 
 @pytest.mark.parametrize("student", STUDENTS)
 def test_the_time_out_is_named_and_the_rest_is_graded(graded, student) -> None:
-    by, out = graded
-    result = by[student]
-    variant = student.rstrip("0123456789")
-    where, _, looping, _ = VARIANTS[variant]
+    result, out, variant, (where, _, looping, _) = _case(graded, student)
     kind = "test cell" if where == "call" else "answer cell"
     note = f"{kind} {looping!r} timed out after at most {LIMIT} s"
     assert note in result.notes, result.notes

@@ -69,6 +69,7 @@ from rlcourse.grading.results import (
     result_path,
     save_result,
     snapshot_path,
+    submitted_path,
     write_atomic,
 )
 from rlcourse.grading.roster import Member, kept_roster
@@ -266,7 +267,7 @@ def _stale_elsewhere(
         result = load_result(path)
         if result is None or result.student in given or result.exercise == exercise:
             continue
-        kept = out / "submitted" / result.student / assignment / f"{assignment}.ipynb"
+        kept = submitted_path(out, assignment, result.student)
         sub = identify(kept, assignment)[0] if kept.is_file() else None
         if sub is None or sub.student != result.student:
             lost.append(result.student)
@@ -379,7 +380,7 @@ def _prepare_jobs(
         from rlcourse.grading.autograde import Job, failed_result
         from rlcourse.grading.notebooks import assignment_of
 
-        dest = out / "submitted" / sub.student / assignment / f"{assignment}.ipynb"
+        dest = submitted_path(out, assignment, sub.student)
         dest.parent.mkdir(parents=True, exist_ok=True)
         tmp = dest.with_name(f".{dest.name}.tmp")
         tmp.write_bytes(raw)
@@ -656,7 +657,7 @@ def grade(
 def kept_files(out: Path, assignment: str, students: list[str]) -> list[Path]:
     """The files of ``students`` kept in the grading folder ``out`` (``submitted/``), for
     grading them again; a :class:`UserError` naming any student with none."""
-    paths = {s: out / "submitted" / s / assignment / f"{assignment}.ipynb" for s in students}
+    paths = {s: submitted_path(out, assignment, s) for s in students}
     missing = [s for s, p in paths.items() if not p.is_file()]
     if missing:
         raise UserError(

@@ -33,6 +33,12 @@ def snapshot_path(out: Path, assignment: str, kind: str) -> Path:
     return out / "exercise" / assignment / f"{kind}.ipynb"
 
 
+def submitted_path(out: Path, assignment: str, student: str) -> Path:
+    """The copy of ``student``'s file kept in the grading folder (nbgrader's layout): what a
+    later run grades again when the exercise changes, or for ``grade --student``."""
+    return out / "submitted" / student / assignment / f"{assignment}.ipynb"
+
+
 def result_path(out: Path, assignment: str, student: str) -> Path:
     return out / "results" / assignment / f"{student}.json"
 
